@@ -1,0 +1,123 @@
+"""The simulator's sample stream: what lumped/ hands to whoever listens (logs/, tests, API users).
+
+The simulator never imports logs/; logs/ implements :class:`SampleSink`.
+
+Frames and units (SI throughout)
+--------------------------------
+Inertial frame ``(x, y, z)``, right-handed, ``y`` up (the paper's elevation axis), origin where
+the run starts.  Seen from above, a PORT turn (turn centre to port, the paper's Omega > 0) is
+counter-clockwise.  The vehicle's heading ``h`` (rad) gives its forward direction
+``(cos h, 0, -sin h)``, so ``h`` grows in a port turn.
+
+Vehicle frame: origin at the vehicle, ``x`` forward, ``y`` up, ``z`` to starboard.  In a steady
+turn the converged cable is fixed in this frame.
+
+Node 0 is the body; node ``n_nodes - 1`` is on the vehicle.  Segment ``j`` joins nodes ``j`` and
+``j + 1``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunMeta:
+    """Fixed facts of one run, given to a sink once, before the first block.
+
+    scenario:      the scenario as a JSON-able dict (SI values), as the command line resolved it.
+    model_options: JSON-able dict of model options (drag laws, added-mass form, EA, damping...).
+    solver:        JSON-able dict of solver settings (stepper, dt in s, output interval in s...).
+    version:       towline's version string.
+    n_nodes:       number of nodes (segments + 1).
+    scenario_text: the scenario file's text, if the run came from a file (attached to logs).
+    scenario_name: that file's name (or a preset's name).
+    steady_overlay: optional (n, 3) array (m), the steady solver's cable shape in the vehicle
+                   frame, for the leg that has one (a static overlay in the vehicle-frame view).
+    legs:          JSON-able list describing the vehicle's legs in order (kind, start time...).
+    """
+
+    scenario: dict[str, Any]
+    model_options: dict[str, Any]
+    solver: dict[str, Any]
+    version: str
+    n_nodes: int
+    scenario_text: str | None = None
+    scenario_name: str | None = None
+    steady_overlay: np.ndarray | None = None
+    legs: list[dict[str, Any]] = field(default_factory=list)
+
+
+@dataclass(frozen=True, kw_only=True)
+class SampleBlock:
+    """k consecutive output samples.  Arrays are owned by the block (sinks may keep them).
+
+    t:               (k,) s, simulation time.
+    r:               (k, n_nodes, 3) m, node positions, inertial frame.
+    v:               (k, n_nodes, 3) m/s, node velocities, inertial frame.
+    tension:         (k, n_nodes - 1) N, segment tensions (0 where slack).
+    vehicle_pos:     (k, 3) m, inertial frame (equals r[:, -1]).
+    vehicle_vel:     (k, 3) m/s.
+    vehicle_heading: (k,) rad, see the module docstring.
+    body_radius:     (k,) m, horizontal distance of the body from the current turn centre
+                     (NaN on a straight leg).
+    body_depth:      (k,) m, depth of the body below the vehicle (positive down).
+    top_tension:     (k,) N, tension at the vehicle (last segment).
+    lag_angle:       (k,) rad, angle about the turn centre by which the body trails the vehicle
+                     (NaN on a straight leg).
+    convergence:     (k,) the convergence measure (dimensionless, relative to the cable length;
+                     NaN until a full window of history exists).
+    leg:             (k,) int, index of the vehicle's leg at each sample.
+    """
+
+    t: np.ndarray
+    r: np.ndarray
+    v: np.ndarray
+    tension: np.ndarray
+    vehicle_pos: np.ndarray
+    vehicle_vel: np.ndarray
+    vehicle_heading: np.ndarray
+    body_radius: np.ndarray
+    body_depth: np.ndarray
+    top_tension: np.ndarray
+    lag_angle: np.ndarray
+    convergence: np.ndarray
+    leg: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunStatus:
+    """How a run ended.  reason: 'finished', 'converged', 'blowup', 'interrupted' or 'error'."""
+
+    reason: str
+    message: str = ""
+    t_end: float = float("nan")
+    n_samples: int = 0
+
+
+class SampleSink(Protocol):
+    """Consumer of the sample stream.  open() once, write() per block, close() exactly once,
+    also when the run fails or is interrupted (the simulator guarantees it)."""
+
+    def open(self, meta: RunMeta) -> None: ...
+
+    def write(self, block: SampleBlock) -> None: ...
+
+    def close(self, status: RunStatus) -> None: ...
+
+
+SCALAR_FIELDS = ("body_radius", "body_depth", "top_tension", "lag_angle", "convergence")
+
+
+def concat_blocks(blocks: list[SampleBlock]) -> SampleBlock:
+    """Join blocks along time (for in-memory results and readers)."""
+    if not blocks:
+        raise ValueError("concat_blocks: no blocks")
+    names = SampleBlock.__dataclass_fields__.keys()
+    return SampleBlock(**{k: np.concatenate([getattr(b, k) for b in blocks]) for k in names})
