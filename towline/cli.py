@@ -1,1 +1,62 @@
-def main(): pass
+"""The `towline` command: subcommands are contributed by the rooms' cli modules.
+
+Each room's cli module exposes ``register(subparsers)``, which adds its parsers and sets
+``func`` on each (a callable taking the parsed args and returning an exit code).  Those modules
+import nothing heavy at module level (numba kernels, rerun) so that ``towline steady`` starts fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from . import __version__
+from .errors import TowlineError
+
+# (module, description) in the order of the help text
+ROOMS = (
+    "steady.cli",
+    "lumped.cli",
+    "logs.cli",
+    "validation.cli",
+    "towline.study_cli",
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="towline",
+        description="Cable and towed body behind a turning vehicle: steady solutions "
+                    "(Choo & Casarella 1971) and lumped-mass transients.")
+    p.add_argument("--version", action="version", version=f"towline {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    for modname in ROOMS:
+        try:
+            mod = importlib.import_module(modname)
+        except ModuleNotFoundError as e:
+            if e.name == modname:  # a room that has no command line yet
+                continue
+            raise
+        mod.register(sub)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except TowlineError as e:
+        print(f"towline {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"towline {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

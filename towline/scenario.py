@@ -1,0 +1,272 @@
+"""Scenarios: a preset, a TOML file and command-line flags, resolved into a steady.model.System.
+
+A scenario is a dict of sections.  The physics sections (fluid, cable, body, tow) are checked
+here field by field; other known sections (``steady``, ``lumped``, ``path``, ``output``) are
+handed, as raw dicts, to the code that owns them, which checks them likewise.  Values may carry
+units (``'6kn'``); a bare number is SI.
+
+TOML example::
+
+    preset = "fig5"            # start from a named case (optional)
+    [tow]
+    speed = "8kn"
+    turn_radius = "1500ft"
+    [cable]
+    ks = 10
+    lay = "left"
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from steady import cases
+from steady import model as M
+
+from .errors import InputError
+from .units import parse
+
+# section -> field -> kind ('str' for words, 'number-or-str' for a number or a law name)
+SCHEMA: dict[str, dict[str, str]] = {
+    "fluid": {"preset": "str", "temperature": "temperature", "density": "density",
+              "viscosity": "viscosity", "g": "acceleration", "name": "str"},
+    "cable": {"length": "length", "diameter": "length", "mass_per_length": "mass_per_length",
+              "weight_per_length": "force_per_length",
+              "wet_weight_per_length": "force_per_length", "EA": "stiffness",
+              "normal_drag": "str", "cd_normal": "dimensionless", "tangential_drag": "str",
+              "ct": "dimensionless", "ks": "dimensionless", "lay": "str",
+              "added_mass_coefficient": "dimensionless",
+              "normal_added_mass_per_length": "mass_per_length"},
+    "body": {"shape": "str", "name": "str", "diameter": "length", "weight": "force",
+             "mass": "mass", "volume": "volume", "buoyancy": "force",
+             "drag_law": "str", "drag_area": "area", "drag_coefficient": "number-or-str",
+             "reference_area": "area", "reference_diameter": "length", "added_mass": "mass",
+             "added_mass_coefficient": "dimensionless", "lift_coefficient": "dimensionless",
+             "lift_area": "area"},
+    "tow": {"speed": "speed", "turn_radius": "length", "turn": "str", "current": "speed"},
+}
+PASS_THROUGH = ("steady", "lumped", "path", "output", "study")
+TOP_LEVEL = ("preset", "name", "description")
+FLUID_PRESETS = ("fresh_water", "sea_water", "air", "vacuum", "custom")
+
+
+@dataclass
+class Scenario:
+    """A resolved scenario: the physical system, the raw sections for other owners, and where
+    it came from (for logs)."""
+
+    system: M.System
+    sections: dict[str, dict[str, Any]] = field(default_factory=dict)
+    raw: dict[str, Any] = field(default_factory=dict)
+    source_name: str = ""
+    source_text: str | None = None
+
+
+def _convert_section(name: str, sec: Any) -> dict[str, Any]:
+    if not isinstance(sec, dict):
+        raise InputError(name, sec, "a table of fields")
+    schema = SCHEMA[name]
+    out: dict[str, Any] = {}
+    for key, val in sec.items():
+        fname = f"{name}.{key}"
+        if key not in schema:
+            raise InputError(fname, val, "a known field of [" + name + "]: " + ", ".join(schema))
+        kind = schema[key]
+        if kind == "str":
+            if not isinstance(val, str):
+                raise InputError(fname, val, "a word (string)")
+            out[key] = val
+        elif kind == "number-or-str":
+            if isinstance(val, str):
+                try:
+                    out[key] = parse(val, "dimensionless", fname)
+                except InputError:
+                    out[key] = val  # a law name, checked by the model
+            else:
+                out[key] = parse(val, "dimensionless", fname)
+        else:
+            out[key] = parse(val, kind, fname)
+    return out
+
+
+def _fluid(sec: dict[str, Any]) -> M.Fluid:
+    p = sec.get("preset", "fresh_water" if "density" not in sec else "custom")
+    if p not in FLUID_PRESETS:
+        raise InputError("fluid.preset", p, "one of " + ", ".join(FLUID_PRESETS))
+    if p == "custom" or "density" in sec or "viscosity" in sec:
+        if "density" not in sec or "viscosity" not in sec:
+            missing = "density" if "density" not in sec else "viscosity"
+            raise InputError(f"fluid.{missing}", None,
+                             "both fluid.density and fluid.viscosity for a custom fluid")
+        return M.Fluid(density=sec["density"], viscosity=sec["viscosity"],
+                       g=sec.get("g", M.G_STANDARD), name=sec.get("name", "custom fluid"))
+    if p == "fresh_water":
+        f = M.fresh_water(sec.get("temperature", 10.0))
+    elif "temperature" in sec:
+        raise InputError("fluid.temperature", sec["temperature"],
+                         "no temperature for preset " + p + " (only fresh_water takes one)")
+    else:
+        f = {"sea_water": M.sea_water, "air": M.air, "vacuum": M.vacuum}[p]()
+    if "g" in sec:
+        f = M.Fluid(density=f.density, viscosity=f.viscosity, g=sec["g"], name=f.name)
+    return f
+
+
+def _body(sec: dict[str, Any], fluid: M.Fluid) -> M.Body:
+    sec = dict(sec)
+    shape = sec.pop("shape", "sphere" if "diameter" in sec else "general")
+    if shape == "sphere":
+        allowed = {"diameter", "mass", "weight", "drag_coefficient", "name"}
+        extra = set(sec) - allowed
+        if extra:
+            k = sorted(extra)[0]
+            raise InputError(f"body.{k}", sec[k], "a field of a sphere body: " +
+                             ", ".join(sorted(allowed)) + " (or body.shape = 'general')")
+        if "diameter" not in sec:
+            raise InputError("body.diameter", None, "a sphere diameter (m)")
+        return M.sphere(diameter=sec["diameter"], mass=sec.get("mass"), weight=sec.get("weight"),
+                        drag_coefficient=sec.get("drag_coefficient", 0.5), g=fluid.g,
+                        name=sec.get("name", "sphere"))
+    if shape != "general":
+        raise InputError("body.shape", shape, "'sphere' or 'general'")
+    if "diameter" in sec:
+        raise InputError("body.diameter", sec["diameter"],
+                         "no diameter for a general body (use body.reference_diameter)")
+    if "weight" in sec:
+        if "mass" in sec:
+            raise InputError("body.weight", sec["weight"], "either body.mass or body.weight")
+        sec["mass"] = sec.pop("weight") / fluid.g
+    if "mass" not in sec:
+        raise InputError("body.mass", None, "a body mass (kg) or weight (N in air)")
+    if isinstance(sec.get("drag_coefficient"), str):
+        raise InputError("body.drag_coefficient", sec["drag_coefficient"],
+                         "a number for a general body (or body.drag_law)")
+    return M.Body(**sec)
+
+
+def build_system(raw: dict[str, Any]) -> Scenario:
+    """Resolve a raw scenario dict (preset name, sections) into a Scenario.  Raises InputError."""
+    raw = copy.deepcopy(raw)
+    for key in raw:
+        if key not in SCHEMA and key not in PASS_THROUGH and key not in TOP_LEVEL:
+            raise InputError(key, raw[key], "a known section: " +
+                             ", ".join(list(SCHEMA) + list(PASS_THROUGH) + list(TOP_LEVEL)))
+    base: dict[str, Any] = {}
+    if "preset" in raw:
+        base = cases.preset(raw["preset"])
+    merged = merge(base, {k: v for k, v in raw.items() if k != "preset"})
+    for sec in SCHEMA:
+        if sec not in merged:
+            raise InputError(sec, None, f"a [{sec}] section (or a preset)")
+    conv = {sec: _convert_section(sec, merged[sec]) for sec in SCHEMA}
+    fluid = _fluid(conv["fluid"])
+    cable = M.Cable(**conv["cable"])
+    body = _body(conv["body"], fluid)
+    tow = M.Tow(**conv["tow"])
+    system = M.System(fluid=fluid, cable=cable, body=body, tow=tow,
+                      name=str(merged.get("name", "")))
+    sections = {k: merged.get(k, {}) for k in PASS_THROUGH}
+    for k, v in sections.items():
+        if not isinstance(v, dict):
+            raise InputError(k, v, "a table of fields")
+    return Scenario(system=system, sections=sections, raw=merged)
+
+
+def merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    """Recursive dict merge (over wins)."""
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def load_toml(path: str | Path) -> tuple[dict[str, Any], str]:
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as e:
+        raise InputError("scenario", str(path), f"a readable TOML file ({e.strerror})") from None
+    try:
+        return tomllib.loads(text), text
+    except tomllib.TOMLDecodeError as e:
+        raise InputError("scenario", str(path), f"valid TOML ({e})") from None
+
+
+# ----------------------------------------------------------------------------- command line
+SHORTCUTS = {  # flag -> (section, field)
+    "speed": ("tow", "speed"),
+    "radius": ("tow", "turn_radius"),
+    "turn": ("tow", "turn"),
+    "length": ("cable", "length"),
+    "ks": ("cable", "ks"),
+    "lay": ("cable", "lay"),
+}
+
+
+def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
+    """The flags every command that takes a scenario shares."""
+    g = p.add_argument_group("scenario (values may carry units: 6kn, 1000ft, 0.5in, 250lbf)")
+    g.add_argument("--preset", help="a named case: " + ", ".join(sorted(cases.PRESETS)) +
+                   f" (default {cases.DEFAULT_PRESET} when no scenario file is given)")
+    g.add_argument("--scenario", metavar="FILE.toml", help="a TOML scenario file")
+    g.add_argument("--speed", help="vehicle speed (tow.speed)")
+    g.add_argument("--radius", help="vehicle turn radius (tow.turn_radius; 'inf' = straight)")
+    g.add_argument("--turn", choices=M.TURNS, help="turn direction (tow.turn)")
+    g.add_argument("--length", help="cable length (cable.length)")
+    g.add_argument("--ks", help="side-force constant K_s (cable.ks)")
+    g.add_argument("--lay", choices=M.LAYS, help="cable lay (cable.lay)")
+    g.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE",
+                   help="set any scenario field, e.g. --set body.weight=300lbf (repeatable)")
+
+
+def _coerce_flag(text: str) -> Any:
+    try:
+        return float(text) if text.strip().lower() not in ("nan",) else text
+    except ValueError:
+        return text
+
+
+def raw_from_args(args: argparse.Namespace) -> tuple[dict[str, Any], str, str | None]:
+    """The raw scenario dict from --preset/--scenario/flags, its source name and file text."""
+    raw: dict[str, Any] = {}
+    name, text = "", None
+    if args.scenario:
+        raw, text = load_toml(args.scenario)
+        name = str(args.scenario)
+        if args.preset:
+            raw["preset"] = args.preset
+    else:
+        raw = {"preset": args.preset or cases.DEFAULT_PRESET}
+        name = raw["preset"]
+    over: dict[str, dict[str, Any]] = {}
+    for flag, (sec, fld) in SHORTCUTS.items():
+        v = getattr(args, flag, None)
+        if v is not None:
+            over.setdefault(sec, {})[fld] = _coerce_flag(v) if fld not in ("turn", "lay") else v
+    for item in args.set:
+        if "=" not in item or "." not in item.split("=", 1)[0]:
+            raise InputError("--set", item, "SECTION.FIELD=VALUE, e.g. cable.ks=10")
+        key, val = item.split("=", 1)
+        sec, fld = key.split(".", 1)
+        over.setdefault(sec.strip(), {})[fld.strip()] = _coerce_flag(val.strip())
+    return merge(raw, over), name, text
+
+
+def scenario_from_args(args: argparse.Namespace) -> Scenario:
+    raw, name, text = raw_from_args(args)
+    sc = build_system(raw)
+    sc.source_name, sc.source_text = name, text
+    return sc
+
+
+def fmt_inf(x: float) -> Any:
+    return "inf" if isinstance(x, float) and math.isinf(x) else x
