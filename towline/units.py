@@ -9,25 +9,29 @@ from __future__ import annotations
 
 import math
 import re
+from fractions import Fraction as Q
 
 from .errors import InputError
 
-FT = 0.3048
-INCH = 0.0254
-LBF = 4.4482216152605
-LB = 0.45359237
-KNOT = 1852.0 / 3600.0
-NMI = 1852.0
+# Exact factors (rationals); a value is converted with one correctly rounded multiplication.
+FT = Q("0.3048")
+INCH = Q("0.0254")
+LBF = Q("4.4482216152605")
+LB = Q("0.45359237")
+KNOT = Q(1852, 3600)
+NMI = Q(1852)
+G0 = Q("9.80665")
+DEG = Q(math.pi) / 180  # pi itself is not rational: the nearest double, then exact division
 
 # kind -> {unit spelling: factor to SI}
-_UNITS: dict[str, dict[str, float]] = {
+_UNITS: dict[str, dict[str, Q | float | int]] = {
     "length": {"m": 1.0, "km": 1e3, "cm": 1e-2, "mm": 1e-3, "ft": FT, "in": INCH,
                "nmi": NMI, "yd": 3 * FT},
     "speed": {"m/s": 1.0, "kn": KNOT, "kt": KNOT, "knot": KNOT, "knots": KNOT, "ft/s": FT,
-              "km/h": 1000.0 / 3600.0, "mph": 1609.344 / 3600.0},
-    "force": {"N": 1.0, "kN": 1e3, "lbf": LBF, "kgf": 9.80665},
+              "km/h": Q(1000, 3600), "mph": Q("1609.344") / 3600},
+    "force": {"N": 1.0, "kN": 1e3, "lbf": LBF, "kgf": G0},
     "force_per_length": {"N/m": 1.0, "lbf/ft": LBF / FT, "kN/m": 1e3, "lbf/in": LBF / INCH,
-                         "kgf/m": 9.80665},
+                         "kgf/m": G0},
     "mass": {"kg": 1.0, "g": 1e-3, "t": 1e3, "lb": LB, "lbm": LB},
     "mass_per_length": {"kg/m": 1.0, "lb/ft": LB / FT, "g/m": 1e-3},
     "area": {"m^2": 1.0, "m2": 1.0, "ft^2": FT**2, "ft2": FT**2, "in^2": INCH**2, "cm^2": 1e-4},
@@ -35,11 +39,11 @@ _UNITS: dict[str, dict[str, float]] = {
                "in^3": INCH**3},
     "density": {"kg/m^3": 1.0, "kg/m3": 1.0, "g/cm^3": 1e3, "lb/ft^3": LB / FT**3},
     "viscosity": {"Pa s": 1.0, "Pa*s": 1.0, "Pa.s": 1.0, "Pas": 1.0, "cP": 1e-3, "mPa s": 1e-3},
-    "acceleration": {"m/s^2": 1.0, "m/s2": 1.0, "ft/s^2": FT, "g": 9.80665},
+    "acceleration": {"m/s^2": 1.0, "m/s2": 1.0, "ft/s^2": FT, "g": G0},
     "stiffness": {"N": 1.0, "kN": 1e3, "MN": 1e6, "lbf": LBF},
     "time": {"s": 1.0, "min": 60.0, "h": 3600.0, "ms": 1e-3},
-    "angle": {"rad": 1.0, "deg": math.pi / 180.0},
-    "angular_speed": {"rad/s": 1.0, "deg/s": math.pi / 180.0, "rpm": 2 * math.pi / 60.0},
+    "angle": {"rad": 1, "deg": DEG},
+    "angular_speed": {"rad/s": 1.0, "deg/s": DEG, "rpm": Q(2 * math.pi) / 60},
     "dimensionless": {"": 1.0},
     # temperatures are affine: handled apart
     "temperature": {"C": 1.0, "F": 1.0, "K": 1.0},
@@ -98,7 +102,9 @@ def parse(value: object, kind: str, field: str) -> float:
     if unit == "":
         return x
     if unit in table:
-        return x * table[unit]
+        if math.isinf(x):
+            return x
+        return float(Q(m.group(1)) * Q(table[unit]))
     other = _kind_of(unit)
     if other is not None:
         raise InputError(field, value, f"{want}; '{unit}' is a unit of {other.replace('_', ' ')}")
