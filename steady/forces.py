@@ -78,6 +78,8 @@ def normal_drag(vn, d, rho, mu, law, cd):
     if mu == 0.0:  # inviscid limit of the paper's law: Re_n -> inf, C_D held at Re_n = 1e5
         return cd_paper(RE_N_MAX) * d * 0.5 * rho * vn * vn
     re_n = d * rho * vn / mu
+    if re_n < 1.0e-250:  # f_n ~ 4 pi mu V_n / ln(8/Re_n) is below any representable force
+        return 0.0
     if re_n <= 1.0:
         s = _S_CONST + math.log(8.0 / re_n)
         # (1/2) rho d V_n^2 * 8 pi/(Re_n S) (1 - 0.87/S^2) = 4 pi mu V_n / S (1 - 0.87/S^2)
