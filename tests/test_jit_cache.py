@@ -1,0 +1,34 @@
+"""numba's on-disk cache works from a read-only or fresh checkout."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import towline.jit as J
+
+
+def test_falls_back_to_a_writable_dir_when_the_checkout_is_read_only(monkeypatch, tmp_path):
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    real = J._writable
+    monkeypatch.setattr(J, "_writable", lambda p: False if "__pycache__" in str(p) else real(p))
+    chosen = J._choose_cache_dir()
+    assert chosen == str(tmp_path / "xdg" / "towline" / "numba")
+    assert Path(chosen).is_dir()
+
+
+def test_user_setting_is_respected(monkeypatch, tmp_path):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    assert J._choose_cache_dir() is None
+
+
+def test_kernels_are_cached_in_the_chosen_dir(tmp_path):
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), HOME=str(tmp_path / "home"))
+    code = "from steady import forces as F; print(F.cd_paper(100.0))"
+    for _ in range(2):  # the second process loads from the cache
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                             text=True, check=True)
+        assert out.stdout.strip() == "1.5"
+    assert list((tmp_path / "cache").rglob("*.nbi")), "no numba index file written"
+    assert not (tmp_path / "home").exists(), "wrote into HOME"
