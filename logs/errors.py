@@ -1,0 +1,9 @@
+"""Errors of the logs room (shown to the user as one line, no traceback)."""
+
+from __future__ import annotations
+
+from towline.errors import TowlineError
+
+
+class LogError(TowlineError):
+    """A log file that cannot be read (missing, not MCAP/RRD, corrupt beyond recovery)."""

@@ -1,0 +1,207 @@
+"""MCAP sink: the archive of record of a run, written while the run goes.
+
+Chunks are zstd-compressed.  A chunk is normally closed only when it fills (``chunk_bytes``); to
+bound what a killed process loses, a flusher thread closes the open chunk, writes it and fsyncs
+the file every ``flush_interval_s`` seconds of wall time (mcap 1.6's ``Writer.flush()`` closes
+the chunk in progress).  A SIGKILLed run thus loses at most the last interval; the reader
+(:mod:`logs.mcap_reader`) recovers every complete chunk of a file without a summary.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import threading
+from pathlib import Path
+
+import numpy as np
+from mcap.writer import CompressionType, Writer
+
+from lumped.stream import RunMeta, RunStatus, SampleBlock
+
+from . import schemas as S
+from ._safe import Flusher, defer_sigint, fsync
+
+FORMAT_VERSION = "1"
+WORLD, VEHICLE, BODY, MAP = "world", "vehicle", "body", "map"
+
+TOPIC_STATE = "/towline/state"
+TOPIC_SERIES = "/towline/series"
+TOPIC_VEHICLE = "/towline/vehicle"
+TOPIC_POINTS = "/cable/points"
+TOPIC_LINE = "/cable/line"
+TOPIC_TF = "/tf"
+
+
+def ns_of(t: np.ndarray) -> np.ndarray:
+    """Simulation time (s) -> MCAP log time (integer ns, >= 0)."""
+    return np.maximum(np.rint(np.asarray(t, dtype=float) * 1e9), 0).astype(np.int64)
+
+
+def _jsonable(x):
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    raise TypeError(f"not JSON-able: {type(x).__name__}")
+
+
+def _dumps(x) -> str:
+    return json.dumps(x, default=_jsonable, allow_nan=True)
+
+
+class McapSink:
+    """Writes one run to ``path`` (.mcap).  See the README section 'Logs' for the channels."""
+
+    def __init__(self, path: str | os.PathLike, *, flush_interval_s: float = 2.0,
+                 scene_interval_s: float = 0.5, tension_scale: float | None = None,
+                 chunk_bytes: int = 4 * 1024 * 1024, compression: str = "zstd"):
+        self.path = Path(path)
+        self.flush_interval_s = float(flush_interval_s)
+        self.scene_interval_s = float(scene_interval_s)
+        self.tension_scale = tension_scale
+        self._chunk_bytes = int(chunk_bytes)
+        self._compression = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
+                             "none": CompressionType.NONE}[compression]
+        self._lock = threading.RLock()
+        self._file = None
+        self._writer: Writer | None = None
+        self._flusher: Flusher | None = None
+        self._closed = False
+        self._dirty = False
+        self._last_scene_t = -math.inf
+        self._t_last = -math.inf
+        self.n_written = 0  # samples handed to the writer
+        self.n_flushed = 0  # samples known to be on disk
+        self.bytes_written = 0
+
+    # -- SampleSink ------------------------------------------------------------------------
+    def open(self, meta: RunMeta) -> None:
+        with defer_sigint(), self._lock:
+            self.meta = meta
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = open(self.path, "wb")
+            w = self._writer = Writer(self._file, chunk_size=self._chunk_bytes,
+                                      compression=self._compression)
+            w.start(profile="", library=f"towline {meta.version} (mcap python)")
+            pb = lambda name: w.register_schema(name, "protobuf", S.descriptor_set(name))  # noqa: E731
+            js = lambda sch: w.register_schema(  # noqa: E731
+                sch["title"], "jsonschema", json.dumps(sch).encode())
+            s_points, s_tf, s_state = pb("foxglove.PointCloud"), pb("foxglove.FrameTransform"), \
+                pb("towline.CableState")
+            s_scene, s_series, s_veh = js(S.SCENE_UPDATE_SCHEMA), js(S.SERIES_SCHEMA), \
+                js(S.VEHICLE_SCHEMA)
+            self._ch_state = w.register_channel(TOPIC_STATE, "protobuf", s_state,
+                                                {"units": "SI: m, m/s, N, rad, s"})
+            self._ch_series = w.register_channel(TOPIC_SERIES, "json", s_series)
+            self._ch_vehicle = w.register_channel(TOPIC_VEHICLE, "json", s_veh)
+            self._ch_points = w.register_channel(TOPIC_POINTS, "protobuf", s_points,
+                                                 {"frame": WORLD, "units": "m, N"})
+            self._ch_line = w.register_channel(TOPIC_LINE, "json", s_scene, {"frame": WORLD})
+            self._ch_tf = w.register_channel(TOPIC_TF, "protobuf", s_tf)
+            md = {
+                "format_version": FORMAT_VERSION,
+                "version": meta.version,
+                "n_nodes": str(int(meta.n_nodes)),
+                "scenario": _dumps(meta.scenario),
+                "model_options": _dumps(meta.model_options),
+                "solver": _dumps(meta.solver),
+                "legs": _dumps(meta.legs),
+                "scenario_name": meta.scenario_name or "",
+                "steady_overlay": _dumps(None if meta.steady_overlay is None
+                                         else np.asarray(meta.steady_overlay, float)),
+                "frames": "inertial 'world': x, y up, z (lumped/stream.py); 'map' is z-up for "
+                          "viewers; 'vehicle': x forward, y up, z starboard",
+            }
+            w.add_metadata("towline.run", md)
+            if meta.scenario_text is not None:
+                name = meta.scenario_name or "scenario.txt"
+                media = "application/toml" if name.endswith(".toml") else (
+                    "application/json" if name.endswith(".json") else "text/plain")
+                w.add_attachment(create_time=0, log_time=0, name=name, media_type=media,
+                                 data=meta.scenario_text.encode())
+            # Viewers want z up: a fixed map -> world transform (rotate +90 deg about x: y -> z).
+            h = math.sqrt(0.5)
+            w.add_message(self._ch_tf, 0, S.frame_transform(0, MAP, WORLD, (0, 0, 0),
+                                                            (h, 0, 0, h)), 0)
+            self._flush_locked()
+            self._flusher = Flusher(self.flush_interval_s, self.flush, "towline-mcap-flush")
+
+    def write(self, block: SampleBlock) -> None:
+        k = len(block)
+        if k == 0 or self._writer is None or self._closed:
+            return
+        # Encode everything first (interruptible: nothing touched yet).
+        ns = ns_of(block.t)
+        node_t = S.node_tension(block.tension)
+        if self.tension_scale is None:
+            self.tension_scale = S.nice_scale(1.25 * float(np.nanmax(block.tension)))
+        rgba = S.tension_rgba(node_t, self.tension_scale)
+        clouds = S.point_clouds(ns, block.r, node_t, rgba, WORLD)
+        msgs: list[tuple[int, int, bytes]] = []
+        last_scene = self._last_scene_t
+        for i in range(k):
+            n = int(ns[i])
+            msgs.append((self._ch_state, n, S.cable_state(block, i)))
+            msgs.append((self._ch_series, n, S.series_json(block, i, n)))
+            msgs.append((self._ch_vehicle, n, S.vehicle_json(block, i, n)))
+            msgs.append((self._ch_points, n, clouds[i]))
+            if block.t[i] - last_scene >= self.scene_interval_s - 1e-9:
+                msgs.append((self._ch_line, n, S.scene_update_json(n, block.r[i], rgba[i], WORLD)))
+                last_scene = float(block.t[i])
+            msgs.append((self._ch_tf, n, S.frame_transform(
+                n, WORLD, VEHICLE, block.vehicle_pos[i],
+                S.heading_quat(float(block.vehicle_heading[i])))))
+            vb = block.v[i, 0]
+            hb = (math.atan2(-vb[2], vb[0]) if vb[0] ** 2 + vb[2] ** 2 > 1e-12
+                  else float(block.vehicle_heading[i]))
+            msgs.append((self._ch_tf, n, S.frame_transform(n, WORLD, BODY, block.r[i, 0],
+                                                           S.heading_quat(hb))))
+        with defer_sigint(), self._lock:
+            w = self._writer
+            for ch, n, data in msgs:
+                w.add_message(ch, n, data, n)
+                self.bytes_written += len(data)
+            self._last_scene_t = last_scene
+            self._t_last = float(block.t[-1])
+            self.n_written += k
+            self._dirty = True
+
+    def flush(self) -> None:
+        """Close the open chunk, write it out and fsync (called by the flusher thread)."""
+        with self._lock:
+            if self._dirty and not self._closed:
+                self._flush_locked()
+
+    def _flush_locked(self) -> None:
+        self._writer.flush()
+        fsync(self._file)
+        self._dirty = False
+        self.n_flushed = self.n_written
+
+    def close(self, status: RunStatus) -> None:
+        """Finish the file (summary, indexes, footer).  Safe to call more than once, after
+        open() failed, and after a KeyboardInterrupt (Ctrl-C is held back while finishing)."""
+        if self._closed:
+            return
+        if self._flusher is not None:
+            self._flusher.stop()
+        with defer_sigint(), self._lock:
+            self._closed = True
+            if self._writer is None:
+                if self._file is not None:
+                    self._file.close()
+                return
+            try:
+                self._writer.add_metadata("towline.status", {
+                    "reason": status.reason, "message": status.message,
+                    "t_end": repr(float(status.t_end)), "n_samples": str(int(status.n_samples)),
+                    "n_logged": str(self.n_written),
+                    "tension_scale_N": repr(float(self.tension_scale or float("nan"))),
+                })
+                self._writer.finish()
+                self.n_flushed = self.n_written
+            finally:
+                fsync(self._file)
+                self._file.close()

@@ -1,0 +1,238 @@
+"""Rerun sink: a .rrd recording with a ready layout (embedded blueprint), written while the run
+goes (Rerun's file sink streams; a flusher thread pushes the batcher out every interval so a
+killed run leaves a readable, footer-less .rrd; close() writes the footer).
+
+Entities (timeline ``sim_time``, a duration in s):
+  world/cable            LineStrips3D, one 2-point strip per segment, coloured by tension
+  world/body, world/vehicle          Points3D, current position
+  world/body/trail, world/vehicle/trail  LineStrips3D, the path so far (decimated, refreshed
+                                      every ``trail_interval_s`` of simulation time)
+  vehicle_frame/cable    the cable in the vehicle frame (x forward, y up, z starboard)
+  vehicle_frame/steady   static: the steady solution's shape (RunMeta.steady_overlay)
+  plots/...              Scalars: body radius, depth, top tension, lag angle, convergence,
+                         vehicle x, y, z, heading
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from pathlib import Path
+
+import numpy as np
+
+from lumped.stream import RunMeta, RunStatus, SampleBlock
+
+from . import schemas as S
+from ._safe import Flusher, defer_sigint
+
+TIMELINE = "sim_time"
+
+# entity -> (SampleBlock field or callable, legend name with unit)
+PLOTS = {
+    "plots/body/radius": ("body_radius", "body radius (m)"),
+    "plots/body/depth": ("body_depth", "body depth (m)"),
+    "plots/tension/top": ("top_tension", "top tension (N)"),
+    "plots/body/lag_angle": ("lag_angle_deg", "lag angle (deg)"),
+    "plots/convergence": ("convergence", "convergence (-)"),
+    "plots/vehicle/x": ("vehicle_x", "vehicle x (m)"),
+    "plots/vehicle/y": ("vehicle_y", "vehicle y (m)"),
+    "plots/vehicle/z": ("vehicle_z", "vehicle z (m)"),
+    "plots/vehicle/heading": ("heading_deg", "vehicle heading (deg)"),
+}
+
+
+def _series(block: SampleBlock, key: str) -> np.ndarray:
+    if key == "lag_angle_deg":
+        return np.degrees(block.lag_angle)
+    if key == "heading_deg":
+        return np.degrees(block.vehicle_heading)
+    if key.startswith("vehicle_"):
+        return block.vehicle_pos[:, "xyz".index(key[-1])]
+    return np.asarray(getattr(block, key), dtype=float)
+
+
+def to_vehicle_frame(r: np.ndarray, pos: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """Inertial positions r (k, n, 3) -> vehicle frame (x forward (cos h, 0, -sin h), y up,
+    z starboard (sin h, 0, cos h)), origin at the vehicle pos (k, 3); h (k,) rad."""
+    d = r - pos[:, None, :]
+    c, s = np.cos(h)[:, None], np.sin(h)[:, None]
+    out = np.empty_like(d)
+    out[..., 0] = c * d[..., 0] - s * d[..., 2]
+    out[..., 1] = d[..., 1]
+    out[..., 2] = s * d[..., 0] + c * d[..., 2]
+    return out
+
+
+def blueprint():
+    import rerun.blueprint as rrb
+
+    plots = rrb.Vertical(
+        rrb.TimeSeriesView(origin="plots/body", name="Body: radius, depth (m), lag (deg)"),
+        rrb.TimeSeriesView(origin="plots/tension", name="Top tension (N)"),
+        rrb.TimeSeriesView(origin="plots/convergence", name="Convergence"),
+        rrb.TimeSeriesView(origin="plots/vehicle", name="Vehicle x, y, z (m), heading (deg)"),
+    )
+    views = rrb.Vertical(
+        rrb.Spatial3DView(origin="world", name="Cable, body and vehicle (inertial frame)"),
+        rrb.Spatial3DView(origin="vehicle_frame",
+                          name="Cable in the vehicle frame, steady solution overlaid"),
+    )
+    return rrb.Blueprint(rrb.Horizontal(views, plots, column_shares=[3, 2]),
+                         collapse_panels=False)
+
+
+class RerunSink:
+    """Writes one run to ``path`` (.rrd)."""
+
+    def __init__(self, path: str | os.PathLike, *, flush_interval_s: float = 2.0,
+                 tension_scale: float | None = None, trail_interval_s: float = 1.0,
+                 trail_points: int = 500, application_id: str = "towline",
+                 recording_id: str | None = None):
+        self.path = Path(path)
+        self.flush_interval_s = float(flush_interval_s)
+        self.tension_scale = tension_scale
+        self.trail_interval_s = float(trail_interval_s)
+        self.trail_points = int(trail_points)
+        self.application_id = application_id
+        self.recording_id = recording_id
+        self._rec = None
+        self._lock = threading.RLock()
+        self._flusher: Flusher | None = None
+        self._closed = False
+        self._dirty = False
+        self._hist_t: list[np.ndarray] = []
+        self._hist_body: list[np.ndarray] = []
+        self._hist_veh: list[np.ndarray] = []
+        self._last_trail_t = -np.inf
+        self.n_written = 0
+
+    def open(self, meta: RunMeta) -> None:
+        import rerun as rr
+
+        with defer_sigint(), self._lock:
+            self.meta = meta
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            rec = rr.RecordingStream(self.application_id, recording_id=self.recording_id)
+            rec.save(self.path, default_blueprint=blueprint())
+            self._rec = rec
+            rec.send_recording_name(meta.scenario_name or "towline run")
+            rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Y_UP, static=True)
+            rec.log("vehicle_frame", rr.ViewCoordinates.RIGHT_HAND_Y_UP, static=True)
+            rec.log("vehicle_frame/origin", rr.Points3D([[0.0, 0.0, 0.0]], radii=[2.0],
+                                                        colors=[[255, 255, 255]]), static=True)
+            if meta.steady_overlay is not None:
+                ov = np.asarray(meta.steady_overlay, dtype=float)
+                rec.log("vehicle_frame/steady",
+                        rr.LineStrips3D([ov], colors=[[255, 0, 255]], radii=[-2.0],
+                                        labels=["steady solution"]), static=True)
+            for ent, (_, name) in PLOTS.items():
+                rec.log(ent, rr.SeriesLines(names=name), static=True)
+            info = (f"towline {meta.version}\nscenario: {meta.scenario_name or '(unnamed)'}\n"
+                    f"nodes: {meta.n_nodes}\nsolver: {meta.solver}\n"
+                    f"model options: {meta.model_options}")
+            rec.log("run_info", rr.TextDocument(info), static=True)
+            rec.flush()
+            self._flusher = Flusher(self.flush_interval_s, self.flush, "towline-rrd-flush")
+
+    def write(self, block: SampleBlock) -> None:
+        import rerun as rr
+
+        k = len(block)
+        if k == 0 or self._rec is None or self._closed:
+            return
+        n = block.r.shape[1]
+        ns = n - 1
+        if self.tension_scale is None:
+            self.tension_scale = S.nice_scale(1.25 * float(np.nanmax(block.tension)))
+        rgba = S.tension_rgba(block.tension, self.tension_scale).reshape(k * ns, 4)
+        times = [rr.TimeColumn(TIMELINE, duration=np.asarray(block.t, dtype=float))]
+        seg = np.stack([block.r[:, :-1], block.r[:, 1:]], axis=2).reshape(k * ns, 2, 3)
+        rv = to_vehicle_frame(block.r, block.vehicle_pos, block.vehicle_heading)
+        segv = np.stack([rv[:, :-1], rv[:, 1:]], axis=2).reshape(k * ns, 2, 3)
+        lengths = np.full(k, ns)
+        sends = [
+            ("world/cable", rr.LineStrips3D.columns(strips=seg, colors=rgba).partition(lengths)),
+            ("vehicle_frame/cable",
+             rr.LineStrips3D.columns(strips=segv, colors=rgba).partition(lengths)),
+            ("world/body", rr.Points3D.columns(positions=block.r[:, 0])),
+            ("world/vehicle", rr.Points3D.columns(positions=block.vehicle_pos)),
+            ("vehicle_frame/body", rr.Points3D.columns(positions=rv[:, 0])),
+        ]
+        for ent, (key, _) in PLOTS.items():
+            sends.append((ent, rr.Scalars.columns(scalars=_series(block, key))))
+        trail = self._trails(block)
+        with defer_sigint(), self._lock:
+            rec = self._rec
+            for ent, cols in sends:
+                rec.send_columns(ent, indexes=times, columns=cols)
+            if trail is not None:
+                tt, body, veh, lens = trail
+                tcol = [rr.TimeColumn(TIMELINE, duration=tt)]
+                rec.send_columns("world/body/trail", indexes=tcol, columns=rr.LineStrips3D.columns(
+                    strips=body, colors=np.tile([[255, 170, 0, 255]], (len(body), 1))))
+                rec.send_columns("world/vehicle/trail", indexes=tcol,
+                                 columns=rr.LineStrips3D.columns(
+                                     strips=veh, colors=np.tile([[120, 200, 255, 255]],
+                                                                (len(veh), 1))))
+            self.n_written += k
+            self._dirty = True
+
+    def _trails(self, block: SampleBlock):
+        """Decimated path so far, at the samples where a trail refresh falls due."""
+        self._hist_t.append(np.asarray(block.t, float))
+        self._hist_body.append(block.r[:, 0])
+        self._hist_veh.append(block.vehicle_pos)
+        t_all = np.concatenate(self._hist_t)
+        if len(self._hist_t) > 1:  # keep the history as one array
+            self._hist_t = [t_all]
+            self._hist_body = [np.concatenate(self._hist_body)]
+            self._hist_veh = [np.concatenate(self._hist_veh)]
+        body_all, veh_all = self._hist_body[0], self._hist_veh[0]
+        base = len(t_all) - len(block)
+        due = []
+        last = self._last_trail_t
+        for i, t in enumerate(block.t):
+            if t - last >= self.trail_interval_s - 1e-9 or i == len(block) - 1:
+                due.append(i)
+                last = float(t)
+        self._last_trail_t = last
+        if not due:
+            return None
+        tt, bs, vs = [], [], []
+        for i in due:
+            m = base + i + 1
+            stride = max(1, -(-m // self.trail_points))
+            idx = np.r_[np.arange(0, m - 1, stride), m - 1]
+            tt.append(t_all[m - 1])
+            bs.append(body_all[idx])
+            vs.append(veh_all[idx])
+        return np.asarray(tt), bs, vs, None
+
+    def flush(self) -> None:
+        with self._lock:
+            if self._dirty and not self._closed and self._rec is not None:
+                self._rec.flush(timeout_sec=30.0)
+                self._dirty = False
+
+    def close(self, status: RunStatus) -> None:
+        """Flush and finish the .rrd (with its footer).  Idempotent; Ctrl-C held back."""
+        if self._closed:
+            return
+        if self._flusher is not None:
+            self._flusher.stop()
+        with defer_sigint(), self._lock:
+            self._closed = True
+            rec = self._rec
+            if rec is None:
+                return
+            import rerun as rr
+
+            try:
+                rec.log("run_status", rr.TextDocument(
+                    f"run ended: {status.reason}\n{status.message}\n"
+                    f"t_end = {status.t_end:g} s, {status.n_samples} samples"), static=True)
+                rec.flush(timeout_sec=60.0)
+            finally:
+                rec.disconnect()
+                self._rec = None
