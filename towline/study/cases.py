@@ -1,0 +1,205 @@
+"""What one case of a study computes, by name: ``steady``, ``transient``, ``both``, ``describe``.
+
+Each kind is a small function ``(scenario, options) -> dict`` of outputs (SI), plus the list of
+columns it fills (so that the table has the same columns when every case fails).  The solvers
+are imported lazily, inside the functions: a worker imports only what its kind needs.
+
+:func:`run_case` is the task a worker runs: it builds the case's scenario, calls the kind, and
+turns any failure into a row with ``success = False`` and the message (an impossible input is an
+InputError, a solver that gives up is a SolverError; anything else is reported with its type).
+A row holds no timing and nothing random, so the same case gives the same row on any worker.
+
+Kinds
+-----
+describe   No solver: the derived quantities of the resolved inputs (turn rate, wet weights,
+           drag of the body and of the cable at the tow speed, Reynolds number).  Cheap; a dry
+           run that checks every case of a study resolves before an expensive one is started.
+steady     The continuum steady turn (steady.solve): number of solutions and, for the first
+           one (the solver's order), body radius R0, depth, top tension and lag angle.
+transient  The lumped-mass simulation into the steady turn (lumped.simulate): the settled
+           body radius, depth, top tension, lag angle and the settling time.
+both       steady and transient, and the relative differences of radius and depth.
+"""
+
+from __future__ import annotations
+
+import math
+import traceback
+from typing import Any, Callable
+
+from towline.errors import TowlineError
+
+# column -> (type: 'float' | 'int' | 'bool' | 'str', unit / description)
+DESCRIBE_COLUMNS = {
+    "omega": ("float", "rad/s, signed turn rate (> 0 port), Eq. (2)"),
+    "cable_wet_weight": ("float", "N/m, net weight in the fluid per length, Eq. (13)"),
+    "body_wet_weight": ("float", "N, m_B g - buoyancy, Eq. (44)"),
+    "body_drag": ("float", "N, body drag at the tow speed, Eq. (42)"),
+    "cable_normal_drag": ("float", "N/m, normal drag of cable across the flow at the tow "
+                          "speed, Eq. (22)"),
+    "cable_reynolds": ("float", "-, d rho V / mu at the tow speed, Eq. (19)"),
+}
+STEADY_COLUMNS = {
+    "steady_n_solutions": ("int", "-, number of steady solutions found"),
+    "steady_body_radius": ("float", "m, body radius R0 (first solution)"),
+    "steady_depth": ("float", "m, body depth below the vehicle (first solution)"),
+    "steady_top_tension": ("float", "N, tension at the vehicle (first solution)"),
+    "steady_lag_angle": ("float", "rad, angle by which the body trails the vehicle"),
+}
+TRANSIENT_COLUMNS = {
+    "transient_body_radius": ("float", "m, settled body radius"),
+    "transient_depth": ("float", "m, settled body depth below the vehicle"),
+    "transient_top_tension": ("float", "N, settled tension at the vehicle"),
+    "transient_lag_angle": ("float", "rad, settled lag angle"),
+    "settling_time": ("float", "s, time from the start of the turn to convergence"),
+}
+BOTH_EXTRA = {
+    "radius_difference": ("float", "-, (transient - steady) / steady body radius"),
+    "depth_difference": ("float", "-, (transient - steady) / steady depth"),
+}
+
+COLUMNS: dict[str, dict[str, tuple[str, str]]] = {
+    "describe": DESCRIBE_COLUMNS,
+    "steady": STEADY_COLUMNS,
+    "transient": TRANSIENT_COLUMNS,
+    "both": {**STEADY_COLUMNS, **TRANSIENT_COLUMNS, **BOTH_EXTRA},
+}
+
+
+class CaseFailed(Exception):
+    """A kind's way of saying 'no result' with partial outputs (e.g. no steady solution)."""
+
+    def __init__(self, message: str, outputs: dict[str, Any] | None = None):
+        super().__init__(message)
+        self.outputs = outputs or {}
+
+
+# ---------------------------------------------------------------------------- kinds
+def describe(scenario, options: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    from steady import forces as F
+
+    s = scenario.system
+    fl, cb, bd, tw = s.fluid, s.cable, s.body, s.tow
+    v = tw.relative_speed
+    cd = F.normal_drag(v, cb.diameter, fl.density, fl.viscosity, cb.cd_law, cb.cd_normal)
+    re = cb.diameter * fl.density * v / fl.viscosity if fl.viscosity > 0 else 0.0
+    return {"omega": tw.omega, "cable_wet_weight": cb.wet_weight(fl),
+            "body_wet_weight": bd.wet_weight(fl), "body_drag": bd.drag(v, fl),
+            "cable_normal_drag": float(cd), "cable_reynolds": re}
+
+
+def _get(obj, *names, default=math.nan):
+    """The first attribute (or key) of obj among names; solvers' results are objects."""
+    for n in names:
+        if isinstance(obj, dict) and n in obj:
+            return obj[n]
+        if hasattr(obj, n):
+            return getattr(obj, n)
+    return default
+
+
+def steady(scenario, options: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    import steady as S
+
+    res = S.solve(scenario.system, options.get("steady") or None)
+    sols = list(_get(res, "solutions", default=[]))
+    out: dict[str, Any] = {"steady_n_solutions": len(sols)}
+    if sols:
+        s0 = sols[0]
+        out.update(steady_body_radius=float(_get(s0, "R0", "body_radius")),
+                   steady_depth=float(_get(s0, "depth", "body_depth")),
+                   steady_top_tension=float(_get(s0, "top_tension", "T_top")),
+                   steady_lag_angle=float(_get(s0, "lag", "lag_angle")))
+    ok = bool(_get(res, "success", default=bool(sols)))
+    if not ok or not sols:
+        raise CaseFailed(str(_get(res, "message", default="no steady solution")) or
+                         "no steady solution", out)
+    return out
+
+
+def transient(scenario, options: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    import lumped as L
+
+    res = L.simulate(scenario.system, options.get("lumped") or None)
+    out = {"transient_body_radius": float(_get(res, "body_radius", "R0")),
+           "transient_depth": float(_get(res, "body_depth", "depth")),
+           "transient_top_tension": float(_get(res, "top_tension")),
+           "transient_lag_angle": float(_get(res, "lag_angle", "lag")),
+           "settling_time": float(_get(res, "settling_time"))}
+    if not bool(_get(res, "success", default=True)):
+        raise CaseFailed(str(_get(res, "message", default="did not settle")), out)
+    return out
+
+
+def both(scenario, options: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    msgs = []
+    for part in (steady, transient):
+        try:
+            out.update(part(scenario, options))
+        except CaseFailed as e:
+            out.update(e.outputs)
+            msgs.append(f"{part.__name__}: {e}")
+    r, rt = out.get("steady_body_radius", math.nan), out.get("transient_body_radius", math.nan)
+    d, dt = out.get("steady_depth", math.nan), out.get("transient_depth", math.nan)
+    out["radius_difference"] = (rt - r) / r if r else math.nan
+    out["depth_difference"] = (dt - d) / d if d else math.nan
+    if msgs:
+        raise CaseFailed("; ".join(msgs), out)
+    return out
+
+
+KINDS: dict[str, Callable[..., dict[str, Any]]] = {
+    "describe": describe, "steady": steady, "transient": transient, "both": both}
+
+# A small case per kind, run once per worker to compile (or load from cache) the jitted kernels
+WARM_UP_PRESET = "fig9-noonan"
+
+
+def warm_up(compute: str, options: dict[str, dict[str, Any]] | None = None) -> str:
+    """Import the kind's solver and run one small case so numba compiles (or loads its cache)
+    once per worker process, not inside the first timed case.  Returns a status line."""
+    from towline.scenario import build_system
+
+    sc = build_system({"preset": WARM_UP_PRESET})
+    kinds = {"both": ("steady", "transient")}.get(compute, (compute,))
+    for k in kinds:
+        try:
+            KINDS[k](sc, options or {})
+        except Exception as e:  # noqa: BLE001 - a warm-up that fails must not stop a worker
+            return f"warm-up of {k} failed: {type(e).__name__}: {e}"
+    return f"warmed up {compute}"
+
+
+# ---------------------------------------------------------------------------- the task
+def _failure_message(e: BaseException) -> str:
+    if isinstance(e, (TowlineError, CaseFailed)):
+        return str(e)
+    tb = traceback.extract_tb(e.__traceback__)
+    where = f" (at {tb[-1].filename.rsplit('/', 1)[-1]}:{tb[-1].lineno})" if tb else ""
+    return f"{type(e).__name__}: {e}{where}"
+
+
+def run_case(task: dict[str, Any]) -> dict[str, Any]:
+    """Run one case.  task: {'index', 'compute', 'raw' (the case's raw scenario dict),
+    'options' ({'steady': {...}, 'lumped': {...}})}.  Returns {'case', 'outputs', 'success',
+    'message'}; never raises for a failing case."""
+    from towline.scenario import build_system, merge
+
+    out: dict[str, Any] = {}
+    try:
+        sc = build_system(task["raw"])
+        opts = {room: merge(task["options"].get(room, {}), sc.sections.get(room, {}))
+                for room in ("steady", "lumped")}
+        out = KINDS[task["compute"]](sc, opts)
+        ok, msg = True, ""
+    except CaseFailed as e:
+        out, ok, msg = e.outputs, False, _failure_message(e)
+    except Exception as e:  # noqa: BLE001 - a failed case is a row, never the end of a study
+        ok, msg = False, _failure_message(e)
+    return {"case": task["index"], "outputs": out, "success": ok, "message": msg}
+
+
+def run_batch(tasks: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Several cases in one task (fewer round trips when cases are cheap)."""
+    return [run_case(t) for t in tasks]
