@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Any, Iterator
 
 from towline import __version__
-from towline.errors import InputError
+from towline.errors import InputError, SolverError
 
 from . import cases as C
 from .spec import Study
@@ -128,8 +128,22 @@ class LocalBackend:
         self.workers = workers or os.cpu_count() or 1
         # forkserver: no fork of a parent that may hold threads (tqdm's monitor, dask)
         ctx = mp.get_context("forkserver" if sys.platform != "win32" else "spawn")
-        self.ex = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx,
-                                      initializer=_init_worker, initargs=(compute, options))
+        self._make = lambda: ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx,
+                                                 initializer=_init_worker,
+                                                 initargs=(compute, options))
+        self.ex = self._make()
+        self.isolating = False
+        self.ever_ok = False
+
+    @staticmethod
+    def failure_kind(e: BaseException) -> str:
+        from concurrent.futures.process import BrokenProcessPool
+
+        return "pool-broken" if isinstance(e, BrokenProcessPool) else "case"
+
+    def restart(self) -> None:
+        self.ex.shutdown(wait=False, cancel_futures=True)
+        self.ex = self._make()
 
     def submit(self, batch):
         return self.ex.submit(C.run_batch, batch)
@@ -155,6 +169,20 @@ class DaskBackend:
         client.register_plugin(WarmUp(compute, options), name=f"towline-study-warm-up-{compute}")
         n = sum(client.nthreads().values())
         self.workers = max(1, n)
+        self.isolating = False
+        self.ever_ok = False
+
+    @staticmethod
+    def failure_kind(e: BaseException) -> str:
+        """KilledWorker: the case killed a worker (dask retried it): a failed case.  Anything
+        else raised by run_batch's machinery (it catches the cases' own errors) is the
+        cluster's: no module towline on the workers, a lost connection."""
+        from distributed import KilledWorker
+
+        return "case" if isinstance(e, KilledWorker) else "infrastructure"
+
+    def restart(self) -> None:  # pragma: no cover - dask reschedules by itself
+        pass
 
     def submit(self, batch):
         return self.client.submit(C.run_batch, batch, pure=False)
@@ -206,9 +234,78 @@ def _batches(tasks: list[dict[str, Any]], size: int) -> Iterator[list[dict[str, 
         yield tasks[i:i + size]
 
 
-def _failed_rows(batch, e: BaseException) -> list[dict[str, Any]]:
-    msg = f"worker failed: {type(e).__name__}: {e}"
+def _failed_rows(batch, e: BaseException, died: bool = False) -> list[dict[str, Any]]:
+    what = "the worker process died running this case" if died else "worker failed"
+    msg = f"{what}: {type(e).__name__}: {e}"
     return [{"case": t["index"], "outputs": {}, "success": False, "message": msg} for t in batch]
+
+
+def _drive(backend, source: Iterator[list[dict[str, Any]]], record) -> None:
+    """Keep a bounded number of batches in flight until the source is empty.
+
+    A worker that dies (a crash in compiled code, out of memory) fails only the cases it was
+    running: the local pool is restarted and the batches that were in flight are run again one
+    at a time, so the one that kills its worker is found and recorded as a failure.  An error
+    of the machinery itself (every worker dies at once, a dask worker that cannot import
+    towline) stops the study with the completed cases kept in the journal."""
+    inflight: dict[Any, list[dict[str, Any]]] = {}
+    max_inflight = 4 * backend.workers
+    suspects: list[list[dict[str, Any]]] = []   # batches to rerun alone after a crash
+    deaths_in_a_row = 0
+    held: list[dict[str, Any]] = []  # crash rows kept back until some case has succeeded
+    while True:
+        if suspects:
+            if not inflight:
+                b = suspects.pop(0)
+                inflight[backend.submit(b)] = b
+        else:
+            while len(inflight) < max_inflight:
+                b = next(source, None)
+                if b is None:
+                    break
+                inflight[backend.submit(b)] = b
+        if not inflight:
+            if held:
+                record(held)
+            return
+        for f in backend.wait(inflight.keys()):
+            b = inflight.pop(f)
+            try:
+                rows = f.result()
+            except Exception as e:  # noqa: BLE001 - sorted out below
+                kind = backend.failure_kind(e)
+                if kind == "infrastructure":
+                    raise SolverError(f"the {backend.name} workers failed: "
+                                      f"{type(e).__name__}: {e}") from e
+                if kind == "pool-broken":
+                    if len(b) == 1 and (backend.isolating or not inflight):
+                        # this case killed its worker on its own: it failed
+                        deaths_in_a_row += 1
+                        if deaths_in_a_row >= 3 and not backend.ever_ok:
+                            raise SolverError(f"the {backend.name} worker processes die on "
+                                              f"start ({type(e).__name__}: {e})") from e
+                        held.extend(_failed_rows(b, e, died=True))
+                        if backend.ever_ok:  # not a pool that cannot start: record now
+                            record(held)
+                            held.clear()
+                    else:  # one of these killed the pool: rerun them one case at a time
+                        suspects.extend([t] for t in b)
+                    for other in inflight.values():
+                        suspects.extend([t] for t in other)
+                    inflight.clear()
+                    backend.restart()
+                    backend.isolating = bool(suspects)
+                    break
+                record(_failed_rows(b, e, died=True))
+                continue
+            deaths_in_a_row = 0
+            backend.ever_ok = True
+            if held:
+                record(held)
+                held.clear()
+            if not suspects:
+                backend.isolating = False
+            record(rows)
 
 
 def run_study(study: Study, out: str | Path, *, client=None, scheduler: str | None = None,
@@ -245,31 +342,19 @@ def run_study(study: Study, out: str | Path, *, client=None, scheduler: str | No
         bar = tqdm(total=len(all_cases), initial=len(journal.rows), unit="case",
                    desc=f"{study.name} ({study.compute}, {backend.name} x{backend.workers})",
                    disable=not progress, dynamic_ncols=True, file=sys.stderr)
-        source = _batches(tasks, batch_size)
-        inflight: dict[Any, list[dict[str, Any]]] = {}
-        max_inflight = 4 * backend.workers
+
+        def record(rows):
+            nonlocal n_new, n_failed
+            for row in rows:
+                journal.add(row)
+                n_new += 1
+                n_failed += not row["success"]
+            bar.update(len(rows))
+            bar.set_postfix(failed=n_failed, refresh=False)
+
         cancelled = True
         try:
-            for b in source:
-                inflight[backend.submit(b)] = b
-                if len(inflight) >= max_inflight:
-                    break
-            while inflight:
-                for f in backend.wait(inflight.keys()):
-                    b = inflight.pop(f)
-                    try:
-                        rows = f.result()
-                    except Exception as e:  # noqa: BLE001 - a dead worker fails its cases only
-                        rows = _failed_rows(b, e)
-                    for row in rows:
-                        journal.add(row)
-                        n_new += 1
-                        n_failed += not row["success"]
-                    bar.update(len(rows))
-                    bar.set_postfix(failed=n_failed, refresh=False)
-                    nxt = next(source, None)
-                    if nxt is not None:
-                        inflight[backend.submit(nxt)] = nxt
+            _drive(backend, _batches(tasks, batch_size), record)
             cancelled = False
         finally:
             bar.close()
