@@ -138,7 +138,11 @@ LAYS = ("none", "left", "right")
 #: a left lay turning to port gives a deeper body at a smaller radius than a circular cable
 #: (tests/test_steady_paper_trends.py checks it).  A right lay has the opposite sign; the law
 #: f_s b is then mirror-covariant, so (right lay, starboard) mirrors (left lay, port) exactly.
-LEFT_LAY_SIGN = 1.0
+#: Determined numerically by the steady solver on fig5/fig8 (6 kn, 1000 ft, K_s = 10, port):
+#: circular R0 = 20.282 m, depth 1654.02 m; with +1 a left lay gives R0 = 21.261 m, depth
+#: 1647.04 m (shallower AND wider: contradicts conclusion 2); with -1 it gives R0 = 19.401 m,
+#: depth 1659.80 m (deeper AND smaller radius, as the paper says).  Hence -1.
+LEFT_LAY_SIGN = -1.0
 
 
 def lay_sign(lay: str) -> float:

@@ -1,0 +1,369 @@
+"""The six working equations of the steady towline and a compiled integrator for them.
+
+State ``y = [T, phi, psi, R, theta, Y]`` as functions of the UNSTRETCHED arc length ``s`` from the
+body (s = 0) to the vehicle (s = l), paper Eqs. (30)-(35) derived from the vector equation (14)
+with the frame (5a)-(5c) (see /work/notes/DERIVATION.md):
+
+    dT/ds       = w sin(psi) sin(phi) - m W^2 R cos(psi) sin(phi) - (1+e) f_t - f_a.tau     (16), (30)
+    T dphi/ds   = w sin(psi) cos(phi) - m W^2 R cos(psi) cos(phi) + (1+e) T cos(psi) cos(phi)/R
+                  - (1+e) f_n - f_a.n                                                      (17), (31)
+    T sin(phi) dpsi/ds = w cos(psi) + m W^2 R sin(psi) - (1+e) T sin(psi) cos^2(phi)/R
+                  + (1+e) f_s + f_a.b                         (18); the printed (32) has w cos(phi)
+    dR/ds = (1+e) cos(psi) sin(phi),  dtheta/ds = (1+e) cos(phi)/R,  dY/ds = (1+e) sin(psi) sin(phi)
+                                                                                            (33)-(35)
+
+with W = Omega (rad/s, > 0: the solver always works in a PORT turn, a starboard turn being its
+mirror), e = T/EA (0 for the paper's inextensible cable), f_n, f_t, f_s from steady.forces on the
+relative speed V = W R (V_n = V sin(phi), V_t = V cos(phi)), and the added mass either
+'paper' (Eq. 29: f_a = b m_a R W^2 sin(psi) sin^2(phi)) or 'morison'
+(f_a = m_a W^2 R (b sin(psi) + n cos(psi) cos(phi))).
+
+Straight tow (MODE_STRAIGHT, W -> 0, W R -> U): the same equations without the centripetal and
+1/R terms; y[3] is then the lateral offset z (m, along the would-be e_R, i.e. starboard) and
+y[4] the along-track distance x (m, body to vehicle):  dz/ds = (1+e) cos(psi) sin(phi),
+dx/ds = (1+e) cos(phi).
+
+Everything is SI: T in N, angles in rad, lengths in m.  The parameter vector ``p`` is built by
+:func:`pack` (indices P_*).
+"""
+
+from __future__ import annotations
+
+import math
+import types
+
+import numpy as np
+
+from towline.jit import njit
+
+from . import forces as F
+
+# ---- parameter vector layout (all float64, SI)
+P_M = 0  # mass per unstretched length m (kg/m)
+P_W = 1  # net weight per unstretched length w (N/m), Eq. (13)
+P_MA = 2  # normal added mass per unstretched length m_a (kg/m)
+P_OMEGA = 3  # angular speed W >= 0 (rad/s), port turn
+P_D = 4  # cable diameter d (m)
+P_RHO = 5  # fluid density (kg/m^3)
+P_MU = 6  # fluid dynamic viscosity (Pa s)
+P_CDLAW = 7  # normal drag law code (steady.forces.CD_*)
+P_CD = 8  # constant C_D (for CD_CONSTANT)
+P_CTLAW = 9  # tangential drag law code (steady.forces.CT_*)
+P_CT = 10  # tangential coefficient (for CT_DIAMETER / CT_PERIMETER)
+P_KS = 11  # K_s of Eq. (28)
+P_LAY = 12  # side-force sign along +b (+-1, 0 for a circular cable)
+P_INV_EA = 13  # 1/EA (1/N); 0 = inextensible
+P_ADDED = 14  # ADDED_PAPER or ADDED_MORISON
+P_MODE = 15  # MODE_TURN or MODE_STRAIGHT
+P_U = 16  # relative flow speed in straight tow (m/s)
+N_P = 17
+
+ADDED_PAPER = 0.0
+ADDED_MORISON = 1.0
+MODE_TURN = 0.0
+MODE_STRAIGHT = 1.0
+
+# ---- integration status codes
+OK = 0
+SLACK = 1  # T <= 0
+PHI_ZERO = 2  # sin(phi) -> 0 (tangent along the velocity: psi undefined)
+AXIS = 3  # R -> 0 (cable through the axis of rotation)
+NONFINITE = 4
+MAX_STEPS = 5
+STEP_UNDERFLOW = 6  # step size collapsed (an approach to a singular point)
+STATUS_TEXT = {OK: "ok", SLACK: "tension reached zero (T <= 0)",
+               PHI_ZERO: "cable tangent along the velocity (sin(phi) -> 0)",
+               AXIS: "cable reached the axis of rotation (R -> 0)",
+               NONFINITE: "non-finite state", MAX_STEPS: "too many steps",
+               STEP_UNDERFLOW: "step size collapsed near a singular point"}
+
+SIN_PHI_MIN = 1e-9
+
+
+def pack(*, m, w, ma, omega, d, rho, mu, cd_law, cd, ct_law, ct, ks, lay, inv_ea, added,
+         mode, u) -> np.ndarray:
+    """The parameter vector p (SI floats) of :func:`rhs`."""
+    p = np.zeros(N_P)
+    p[P_M], p[P_W], p[P_MA], p[P_OMEGA] = m, w, ma, omega
+    p[P_D], p[P_RHO], p[P_MU] = d, rho, mu
+    p[P_CDLAW], p[P_CD], p[P_CTLAW], p[P_CT] = cd_law, cd, ct_law, ct
+    p[P_KS], p[P_LAY], p[P_INV_EA], p[P_ADDED] = ks, lay, inv_ea, added
+    p[P_MODE], p[P_U] = mode, u
+    return p
+
+
+@njit
+def rhs(s, y, p, dy):
+    """d y/ds of the six working equations (30)-(35) (with Eq. 18's w cos(psi)), into dy.
+
+    s: unstretched arc length (m, unused: a uniform cable); y = [T (N), phi, psi (rad), R (m),
+    theta (rad), Y (m)] (straight tow: y[3] = z, y[4] = x, m); p: see :func:`pack`."""
+    T = y[0]
+    phi = y[1]
+    psi = y[2]
+    R = y[3]
+    sphi = math.sin(phi)
+    cphi = math.cos(phi)
+    spsi = math.sin(psi)
+    cpsi = math.cos(psi)
+    m = p[P_M]
+    w = p[P_W]
+    d = p[P_D]
+    rho = p[P_RHO]
+    mu = p[P_MU]
+    stretch = 1.0 + T * p[P_INV_EA]  # 1 + eps, eps = T/EA
+    straight = p[P_MODE] == MODE_STRAIGHT
+    if straight:
+        V = p[P_U]
+        om2R = 0.0
+        curv = 0.0  # 1/R -> 0
+    else:
+        om = p[P_OMEGA]
+        V = om * R
+        om2R = om * om * R
+        curv = 1.0 / R
+    vn = abs(V * sphi)
+    vt = V * cphi
+    fn = F.normal_drag(vn, d, rho, mu, p[P_CDLAW], p[P_CD])
+    ft = F.tangential_drag(vt, vn, d, rho, mu, p[P_CTLAW], p[P_CT])
+    fs = F.side_force(vn, vt, d, rho, mu, p[P_KS], p[P_LAY])
+    ma = p[P_MA]
+    if p[P_ADDED] == ADDED_MORISON:  # f_a = m_a W^2 R (b sin(psi) + n cos(psi) cos(phi))
+        fa_n = ma * om2R * cpsi * cphi
+        fa_b = ma * om2R * spsi
+    else:  # Eq. (29): f_a = b m_a R W^2 sin(psi) sin^2(phi)
+        fa_n = 0.0
+        fa_b = ma * om2R * spsi * sphi * sphi
+    dy[0] = w * spsi * sphi - m * om2R * cpsi * sphi - stretch * ft  # (16), (30); f_a.tau = 0
+    dy[1] = (w * spsi * cphi - m * om2R * cpsi * cphi + stretch * T * cpsi * cphi * curv
+             - stretch * fn - fa_n) / T  # (17), (31)
+    dy[2] = (w * cpsi + m * om2R * spsi - stretch * T * spsi * cphi * cphi * curv
+             + stretch * fs + fa_b) / (T * sphi)  # (18), (32) corrected
+    dy[3] = stretch * cpsi * sphi  # (33) (straight: dz/ds)
+    if straight:
+        dy[4] = stretch * cphi  # dx/ds
+    else:
+        dy[4] = stretch * cphi * curv  # (34)
+    dy[5] = stretch * spsi * sphi  # (35)
+
+
+def _python_version(dispatcher, **replace):
+    """The interpreted twin of a jitted function: same source, pure-Python callees."""
+    f = dispatcher.py_func
+    g = dict(f.__globals__)
+    g.update(replace)
+    return types.FunctionType(f.__code__, g, f.__name__ + "_python", f.__defaults__,
+                              f.__closure__)
+
+
+class _PyForces:
+    normal_drag = staticmethod(F.normal_drag.py_func)
+    tangential_drag = staticmethod(F.tangential_drag.py_func)
+    side_force = staticmethod(F.side_force.py_func)
+
+
+#: The same right-hand side, interpreted (pure Python force laws too): the benchmark's reference
+#: and a cross-check of the compiled code.
+rhs_python = _python_version(rhs, F=_PyForces)
+
+
+# ----------------------------------------------------------------------------- integrator
+# Dormand-Prince 5(4) coefficients (Dormand & Prince 1980; Hairer, Norsett & Wanner, Table 5.2)
+_C2, _C3, _C4, _C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
+_A21 = 1 / 5
+_A31, _A32 = 3 / 40, 9 / 40
+_A41, _A42, _A43 = 44 / 45, -56 / 15, 32 / 9
+_A51, _A52, _A53, _A54 = 19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729
+_A61, _A62, _A63, _A64, _A65 = 9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656
+_B1, _B3, _B4, _B5, _B6 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
+_E1, _E3, _E4, _E5, _E6, _E7 = (71 / 57600, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525,
+                                -1 / 40)
+
+
+@njit
+def _singular(y, straight):
+    """Status code of a state that has left the domain of the equations (OK if inside)."""
+    for i in range(6):
+        if not math.isfinite(y[i]):
+            return NONFINITE
+    if y[0] <= 0.0:
+        return SLACK
+    if abs(math.sin(y[1])) < SIN_PHI_MIN:
+        return PHI_ZERO
+    if (not straight) and y[3] <= 0.0:
+        return AXIS
+    return OK
+
+
+@njit
+def integrate(y0, p, s_out, rtol, atol, max_steps):
+    """Integrate the working equations from s = 0 with y(0) = y0 through the increasing
+    unstretched arc lengths s_out (m, s_out[0] >= 0), landing exactly on each (adaptive
+    Dormand-Prince 5(4), error per component below atol[i] + rtol |y_i|).
+
+    Returns (out, n_done, status, nfev, s_stop): out[k] = y(s_out[k]) for k < n_done; status OK
+    or the singular event (SLACK, PHI_ZERO, AXIS, NONFINITE, MAX_STEPS, STEP_UNDERFLOW) met at
+    s_stop (m).  Never raises."""
+    n_out = s_out.shape[0]
+    out = np.full((n_out, 6), np.nan)
+    straight = p[P_MODE] == MODE_STRAIGHT
+    y = y0.copy()
+    st = _singular(y, straight)
+    if st != OK:
+        return out, 0, st, 0, 0.0
+    k1 = np.empty(6)
+    k2 = np.empty(6)
+    k3 = np.empty(6)
+    k4 = np.empty(6)
+    k5 = np.empty(6)
+    k6 = np.empty(6)
+    k7 = np.empty(6)
+    yt = np.empty(6)
+    yn = np.empty(6)
+    s = 0.0
+    j = 0
+    while j < n_out and s_out[j] <= 0.0:
+        out[j, :] = y
+        j += 1
+    if j == n_out:
+        return out, n_out, OK, 0, 0.0
+    s_end = s_out[n_out - 1]
+    rhs(s, y, p, k1)
+    nfev = 1
+    h = 1e-3 * s_end
+    hmin = 1e-13 * s_end
+    steps = 0
+    while j < n_out:
+        if steps >= max_steps:
+            return out, j, MAX_STEPS, nfev, s
+        target = s_out[j]
+        last = False
+        if s + h >= target:
+            h = target - s
+            last = True
+        for i in range(6):
+            yt[i] = y[i] + h * _A21 * k1[i]
+        rhs(s + _C2 * h, yt, p, k2)
+        for i in range(6):
+            yt[i] = y[i] + h * (_A31 * k1[i] + _A32 * k2[i])
+        rhs(s + _C3 * h, yt, p, k3)
+        for i in range(6):
+            yt[i] = y[i] + h * (_A41 * k1[i] + _A42 * k2[i] + _A43 * k3[i])
+        rhs(s + _C4 * h, yt, p, k4)
+        for i in range(6):
+            yt[i] = y[i] + h * (_A51 * k1[i] + _A52 * k2[i] + _A53 * k3[i] + _A54 * k4[i])
+        rhs(s + _C5 * h, yt, p, k5)
+        for i in range(6):
+            yt[i] = y[i] + h * (_A61 * k1[i] + _A62 * k2[i] + _A63 * k3[i] + _A64 * k4[i]
+                                + _A65 * k5[i])
+        rhs(s + h, yt, p, k6)
+        for i in range(6):
+            yn[i] = y[i] + h * (_B1 * k1[i] + _B3 * k3[i] + _B4 * k4[i] + _B5 * k5[i]
+                                + _B6 * k6[i])
+        rhs(s + h, yn, p, k7)
+        nfev += 6
+        steps += 1
+        err = 0.0
+        for i in range(6):
+            e = h * (_E1 * k1[i] + _E3 * k3[i] + _E4 * k4[i] + _E5 * k5[i] + _E6 * k6[i]
+                     + _E7 * k7[i])
+            sc = atol[i] + rtol * max(abs(y[i]), abs(yn[i]))
+            e = e / sc
+            err += e * e
+        err = math.sqrt(err / 6.0)
+        bad = not math.isfinite(err)
+        if not bad:
+            bad = _singular(yn, straight) != OK
+            if bad and err > 1.0:
+                bad = False  # an ordinary rejection first
+                err = max(err, 1.0 + 1e-9)
+        if bad:
+            # the trial step left the domain: shrink towards the event, report it when it is
+            # located to within hmin (or at once if the current state is already at it)
+            if h <= hmin:
+                st = _singular(yn, straight)
+                if st == OK:
+                    st = NONFINITE
+                return out, j, st, nfev, s
+            h *= 0.25
+            continue
+        if err <= 1.0:
+            s = s + h if not last else target
+            for i in range(6):
+                y[i] = yn[i]
+                k1[i] = k7[i]  # FSAL
+            if last:
+                out[j, :] = y
+                j += 1
+                while j < n_out and s_out[j] <= s:
+                    out[j, :] = y
+                    j += 1
+            fac = 0.9 * err ** -0.2 if err > 0.0 else 5.0
+            fac = min(5.0, max(0.2, fac))
+            if not last:
+                h *= fac
+            else:
+                h = max(h * fac, h)  # the truncated step says little about the scale
+        else:
+            h *= max(0.1, 0.9 * err ** -0.25)
+        if h < hmin:
+            return out, j, STEP_UNDERFLOW, nfev, s
+    return out, n_out, OK, nfev, s
+
+
+# ----------------------------------------------------------------------------- body end
+B_WB = 0  # net weight of the body in the fluid w_B (N), Eq. (44)
+B_MB = 1  # virtual mass M_B (kg), Eq. (43)
+B_RHO = 2
+B_MU = 3
+B_LAW = 4  # steady.forces.BODY_CD_*
+B_CDA = 5  # C_D * reference area (m^2)
+B_DREF = 6  # reference diameter (m)
+B_CLA = 7  # downward lift coefficient * area (m^2)
+N_B = 8
+
+
+@njit
+def body_end(r0, bp, p):
+    """Initial state y(0) = [T0, phi0, psi0, R0, 0, 0] from the body's equation of motion,
+    Eqs. (42)-(47) in the general form T0 tau0 = J w_eff + e_theta D - e_R M_B R0 W^2
+    (w_eff = w_B + downward lift L; D = body drag at the relative speed W R0, or U in straight
+    tow):  psi0 = atan2(w_eff, -M_B R0 W^2)  (45),  phi0 = atan2(hypot(w_eff, M_B R0 W^2), D)
+    (46), T0 = sqrt(w_eff^2 + (M_B R0 W^2)^2 + D^2)  (47).  r0 in m (straight tow: ignored,
+    the lateral offset starts at 0)."""
+    y = np.zeros(6)
+    if p[P_MODE] == MODE_STRAIGHT:
+        v = p[P_U]
+        cen = 0.0
+        y[3] = 0.0
+    else:
+        v = p[P_OMEGA] * r0
+        cen = bp[B_MB] * r0 * p[P_OMEGA] ** 2
+        y[3] = r0
+    drag = F.body_drag(v, bp[B_RHO], bp[B_MU], bp[B_LAW], bp[B_CDA], bp[B_DREF])
+    w_eff = bp[B_WB] + 0.5 * bp[B_RHO] * bp[B_CLA] * v * v
+    y[2] = math.atan2(w_eff, -cen)
+    y[1] = math.atan2(math.sqrt(w_eff * w_eff + cen * cen), drag)
+    y[0] = math.sqrt(w_eff * w_eff + cen * cen + drag * drag)
+    return y
+
+
+@njit
+def scan_residuals(r0s, bp, p, s_end, rtol, atol, max_steps):
+    """R(l; R0) for every R0 in r0s (m): (r_end (nan on failure), status, s_stop, nfev)."""
+    n = r0s.shape[0]
+    r = np.full(n, np.nan)
+    stat = np.zeros(n, np.int64)
+    sstop = np.zeros(n)
+    tot = 0
+    so = np.empty(1)
+    so[0] = s_end
+    for k in range(n):
+        y0 = body_end(r0s[k], bp, p)
+        out, nd, st, nf, ss = integrate(y0, p, so, rtol, atol, max_steps)
+        tot += nf
+        stat[k] = st
+        sstop[k] = ss if st != OK else s_end
+        if st == OK:
+            r[k] = out[0, 3]
+    return r, stat, sstop, tot
