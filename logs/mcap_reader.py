@@ -142,6 +142,9 @@ def read_mcap(path: str | Path) -> LogContents:
                 out.problems.append("bad magic at the end")
                 break
             except Exception as e:  # truncated record, garbage length...
+                if not out.library and type(e).__name__ == "EndOfFile":
+                    raise LogError(f"{path} is cut off before its first record "
+                                   "(nothing to recover)") from None
                 if not out.library:
                     raise LogError(f"{path} is not a readable MCAP file "
                                    f"({type(e).__name__}: {e})") from None

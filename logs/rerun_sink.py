@@ -106,6 +106,7 @@ class RerunSink:
         self._hist_veh: list[np.ndarray] = []
         self._last_trail_t = -np.inf
         self.n_written = 0
+        self.n_flushed = 0
 
     def open(self, meta: RunMeta) -> None:
         import rerun as rr
@@ -212,8 +213,10 @@ class RerunSink:
     def flush(self) -> None:
         with self._lock:
             if self._dirty and not self._closed and self._rec is not None:
+                n = self.n_written
                 self._rec.flush(timeout_sec=30.0)
                 self._dirty = False
+                self.n_flushed = n
 
     def close(self, status: RunStatus) -> None:
         """Flush and finish the .rrd (with its footer).  Idempotent; Ctrl-C held back."""

@@ -1,0 +1,34 @@
+"""Child process for the kill tests: streams synthetic blocks into both sinks, as a run would.
+
+argv: out_prefix flush_interval_s pause_s.  After each block it prints
+'<samples handed over> <mcap samples flushed> <rrd samples flushed>' once the flusher has run.
+"""
+
+import sys
+import time
+
+from logs.cli import open_sinks
+from logs.synthetic import synthetic_blocks, synthetic_meta
+from lumped.stream import RunStatus
+
+prefix, interval, pause = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
+sinks = open_sinks(prefix, flush_interval_s=interval)
+meta = synthetic_meta(21)
+for s in sinks:
+    s.open(meta)
+n = 0
+status = RunStatus(reason="error")
+try:
+    for b in synthetic_blocks(n_samples=100_000, block_size=20, n_nodes=21):
+        for s in sinks:
+            s.write(b)
+        n += len(b)
+        time.sleep(pause)  # > interval: the flusher thread has written this block by now
+        print(n, sinks[0].n_flushed, sinks[1].n_flushed, flush=True)
+    status = RunStatus(reason="finished", n_samples=n)
+except KeyboardInterrupt:
+    status = RunStatus(reason="interrupted", message="Ctrl-C", n_samples=n)
+finally:
+    for s in sinks:
+        s.close(status)
+print("closed", status.reason, flush=True)
