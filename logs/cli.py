@@ -62,14 +62,14 @@ def check_writable(path: str | os.PathLike, *, name: str = "run",
     if not os.access(anc, os.W_OK | os.X_OK):
         raise InputError("output", str(path), f"a path in a writable folder ({anc} is not "
                                               "writable)")
-    if anc == folder:  # real probe: permissions can lie (read-only mounts, ACLs)
-        probe = folder / f".{prefix.name}.towline-probe-{os.getpid()}"
-        try:
-            probe.write_bytes(b"")
-            probe.unlink()
-        except OSError as e:
-            raise InputError("output", str(path),
-                             f"a path in a writable folder ({e.strerror or e})") from None
+    # a real probe: permission bits can lie (root, read-only mounts, ACLs)
+    probe = anc / f".{prefix.name}.towline-probe-{os.getpid()}"
+    try:
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as e:
+        raise InputError("output", str(path),
+                         f"a path in a writable folder ({e.strerror or e})") from None
     for suffix in suffixes:
         f = _with(prefix, suffix)
         if f.is_dir():
