@@ -30,8 +30,8 @@ def register(subparsers) -> None:
                         "(default: a local process pool)")
     p.add_argument("--workers", type=int, metavar="N",
                    help="local worker processes (default: all cores)")
-    p.add_argument("--batch", type=int, default=1, metavar="B",
-                   help="cases per task (default 1; raise it for very cheap cases)")
+    p.add_argument("--batch", type=int, metavar="B",
+                   help="cases per task (default: 1 for transients, up to 32 for steady)")
     p.add_argument("--limit", type=int, metavar="K",
                    help="run at most K more cases, then stop (the rest on the next run)")
     p.add_argument("--restart", action="store_true",

@@ -14,8 +14,10 @@ Kinds
 describe   No solver: the derived quantities of the resolved inputs (turn rate, wet weights,
            drag of the body and of the cable at the tow speed, Reynolds number).  Cheap; a dry
            run that checks every case of a study resolves before an expensive one is started.
-steady     The continuum steady turn (steady.solve): number of solutions and, for the first
-           one (the solver's order), body radius R0, depth, top tension and lag angle.
+steady     The continuum steady turn (steady.solver.solve, options from [study.steady] and
+           the scenario's [steady]): number of solutions and, for the first one (the solver's
+           order), body radius R0, depth, tension at the vehicle and lag angle.  No solution
+           is a failed case whose message is the solver's.
 transient  The lumped-mass simulation into the steady turn (lumped.simulate): the settled
            body radius, depth, top tension, lag angle and the settling time.
 both       steady and transient, and the relative differences of radius and depth.
@@ -44,7 +46,7 @@ STEADY_COLUMNS = {
     "steady_body_radius": ("float", "m, body radius R0 (first solution)"),
     "steady_depth": ("float", "m, body depth below the vehicle (first solution)"),
     "steady_top_tension": ("float", "N, tension at the vehicle (first solution)"),
-    "steady_lag_angle": ("float", "rad, angle by which the body trails the vehicle"),
+    "steady_lag_angle": ("float", "rad, angle theta(l) by which the body lags the vehicle"),
 }
 TRANSIENT_COLUMNS = {
     "transient_body_radius": ("float", "m, settled body radius"),
@@ -99,21 +101,19 @@ def _get(obj, *names, default=math.nan):
 
 
 def steady(scenario, options: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    import steady as S
+    """steady.solver.solve with the [steady] options; the first solution's numbers.  No
+    solution is a failed case (``steady_n_solutions = 0``, the solver's message)."""
+    from steady.solver import options_from_section, solve
 
-    res = S.solve(scenario.system, options.get("steady") or None)
-    sols = list(_get(res, "solutions", default=[]))
+    res = solve(scenario.system, options_from_section(options.get("steady") or {}))
+    sols = list(res.solutions)
     out: dict[str, Any] = {"steady_n_solutions": len(sols)}
     if sols:
         s0 = sols[0]
-        out.update(steady_body_radius=float(_get(s0, "R0", "body_radius")),
-                   steady_depth=float(_get(s0, "depth", "body_depth")),
-                   steady_top_tension=float(_get(s0, "top_tension", "T_top")),
-                   steady_lag_angle=float(_get(s0, "lag", "lag_angle")))
-    ok = bool(_get(res, "success", default=bool(sols)))
-    if not ok or not sols:
-        raise CaseFailed(str(_get(res, "message", default="no steady solution")) or
-                         "no steady solution", out)
+        out.update(steady_body_radius=float(s0.R0), steady_depth=float(s0.depth),
+                   steady_top_tension=float(s0.T_vehicle), steady_lag_angle=float(s0.lag))
+    else:
+        raise CaseFailed(res.message or "no steady solution", out)
     return out
 
 

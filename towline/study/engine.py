@@ -309,14 +309,17 @@ def _drive(backend, source: Iterator[list[dict[str, Any]]], record) -> None:
 
 
 def run_study(study: Study, out: str | Path, *, client=None, scheduler: str | None = None,
-              workers: int | None = None, batch_size: int = 1, limit: int | None = None,
+              workers: int | None = None, batch_size: int | None = None,
+              limit: int | None = None,
               restart: bool = False, progress: bool = True) -> StudyRun:
     """Run the study's missing cases and, once all are done, return the table.
 
     client: a dask.distributed Client to use; scheduler: an address to connect to (else a local
-    process pool of ``workers`` processes, default all cores).  limit: run at most this many new
-    cases, then stop (the journal keeps them; run again to go on)."""
-    if batch_size < 1:
+    process pool of ``workers`` processes, default all cores).  batch_size: cases per task
+    (default: 1 for transients, up to 32 for the cheap kinds).  limit: run at most this many
+    new cases, then stop (the journal keeps them; run again to go on).  The table does not
+    depend on the backend, the number of workers, the batch size or interruptions."""
+    if batch_size is not None and batch_size < 1:
         raise InputError("--batch", batch_size, "a whole number >= 1")
     if workers is not None and workers < 1:
         raise InputError("--workers", workers, "a whole number >= 1")
@@ -337,6 +340,9 @@ def run_study(study: Study, out: str | Path, *, client=None, scheduler: str | No
         else:
             backend = LocalBackend(min(workers or os.cpu_count() or 1, len(tasks)),
                                    study.compute, study.options)
+        if batch_size is None:  # cheap kinds: a few batches per worker, not one case per task
+            cheap = study.compute in ("steady", "describe")
+            batch_size = max(1, min(32, len(tasks) // (8 * backend.workers))) if cheap else 1
         from tqdm import tqdm
 
         bar = tqdm(total=len(all_cases), initial=len(journal.rows), unit="case",

@@ -34,7 +34,11 @@ def _outputs(study: Study, table) -> list[str]:
 
 def _label(table, name: str) -> str:
     meta = table.schema.field(name).metadata or {}
-    unit = meta.get(b"unit", b"").decode().split(",")[0].replace("input", "").strip()
+    desc = meta.get(b"unit", b"").decode()
+    if desc.startswith("input, "):
+        unit = desc[len("input, "):].split(" (")[0].strip()
+    else:
+        unit = desc.split(",")[0].strip()
     return f"{name} ({unit})" if unit and unit != "-" else name
 
 
