@@ -18,7 +18,7 @@ from validation.peers.moordyn_peer import (  # noqa: E402
     segment_period,
     to_moordyn,
 )
-from towline.errors import InputError  # noqa: E402
+from towline.errors import InputError, SolverError  # noqa: E402
 
 # A 100 m, 10 mm cable with a 50 kg body: wet weights w = 1.17 N/m, w_B = 389.7 N.
 CASE = TowCase(length=100.0, diameter=0.01, mass_per_length=0.2, EA=1.0e6, damping=-0.5,
@@ -44,7 +44,8 @@ def test_frame_map_is_a_proper_rotation_and_round_trips():
     assert np.linalg.det(np.stack([ex, ey, ez])) == pytest.approx(1.0)
 
 
-def test_hanging_cable_tension_is_wet_weight_below():
+@pytest.mark.parametrize("n_seg, dt, t_end", [(20, 1e-3, 1.0), (40, 2e-4, 0.2)])
+def test_hanging_cable_tension_is_wet_weight_below(n_seg, dt, t_end):
     """Still water, fixed top: after MoorDyn's IC solve and 1 s of stepping, the tension at
     inner node i (at s_i = i l from the body) is w_B + w s_i, the continuum value.
 
@@ -54,9 +55,10 @@ def test_hanging_cable_tension_is_wet_weight_below():
     continuum value (the half-segment lumped on the end node).  The only error left is the IC
     solver's convergence, threshIC = 1e-5 relative (plus damped transients), so the tolerance is
     1e-4 of the top tension.  Elastic stretch does not enter: node masses use unstretched
-    lengths."""
-    res = run_moordyn(CASE, n_segments=N, dt=1e-3, t_end=1.0, vehicle_path=fixed_top,
-                      output_dt=0.5)
+    lengths.  (The second case once stalled MoorDyn's IC solver from a poor first guess.)"""
+    N = n_seg
+    res = run_moordyn(CASE, n_segments=N, dt=dt, t_end=t_end, vehicle_path=fixed_top,
+                      output_dt=t_end / 2)
     w, wb, l = CASE.wet_weight_per_length, CASE.body_wet_weight, CASE.length / N
     top = wb + w * CASE.length
     tol = 1e-4 * top
@@ -74,8 +76,8 @@ def test_hanging_cable_tension_is_wet_weight_below():
     stretch = sum(seg) * l / CASE.EA
     np.testing.assert_allclose(res.r[-1, 0], [0.0, -(CASE.length + stretch), 0.0], atol=1e-3)
     np.testing.assert_allclose(res.r[-1, -1], 0.0, atol=1e-12)
-    assert res.steps == 1000 and res.dtM == pytest.approx(1e-3)
-    assert res.t.tolist() == pytest.approx([0.0, 0.5, 1.0])
+    assert res.steps == round(t_end / dt) and res.dtM == pytest.approx(dt)
+    assert res.t.tolist() == pytest.approx([0.0, t_end / 2, t_end])
 
 
 def test_recovered_segment_tension_closes_on_the_top_node():
@@ -130,6 +132,14 @@ def test_largest_stable_dt_is_stable_and_near_the_segment_period():
     with pytest.raises(MoorDynUnstable):
         run_moordyn(CASE, n_segments=10, dt=3 * dt, t_end=math.floor(2.0 / (3 * dt)) * 3 * dt,
                     vehicle_path=tow, output_dt=3 * dt)
+
+
+def test_stalled_initial_condition_is_reported():
+    """A poor first guess (1 % stretch, 10 kN) with a short IC time leaves MoorDyn far from the
+    hanging equilibrium without an error from MoorDyn; the harness must say so."""
+    with pytest.raises(SolverError, match="IC solver"):
+        run_moordyn(CASE, n_segments=40, dt=1e-4, t_end=1e-4, vehicle_path=fixed_top,
+                    output_dt=1e-4, body_start=np.array([0.0, -101.0, 0.0]), ic_tmax=2.0)
 
 
 def test_bad_input_names_the_field():

@@ -363,6 +363,24 @@ def _state_tension(case: TowCase, n: int, r: np.ndarray, v: np.ndarray) -> np.nd
     return elastic + case.ba(n) * ldot / l0
 
 
+def _check_hanging_ic(case: TowCase, n: int, md, line) -> None:
+    """MoorDyn's stationary IC solver stops on a stalled error change and reports nothing.
+    In still water with the tow point at rest the equilibrium is known: the cable hangs
+    straight and segment j carries w_B + w l (j + 1/2).  Check the two end segments."""
+    w, wb, l = case.wet_weight_per_length, case.body_wet_weight, case.length / n
+    expect = np.array([wb + 0.5 * w * l, wb + w * l * (n - 0.5)])
+    if np.min(expect) <= 0.0:
+        return  # a floating end: no hanging equilibrium to check against
+    got = np.array([np.linalg.norm(md.GetLineNodeTen(line, 0)),
+                    np.linalg.norm(md.GetLineNodeTen(line, n))])
+    err = np.max(np.abs(got - expect)) / np.max(expect)
+    if not err < 1e-3:
+        raise SolverError(
+            f"MoorDyn's IC solver stopped {err:.2%} away from the hanging equilibrium "
+            f"(end tensions {got[0]:.6g}, {got[1]:.6g} N; expected {expect[0]:.6g}, "
+            f"{expect[1]:.6g} N): give a better body_start, or raise ic_tmax / lower ic_thresh")
+
+
 def run_moordyn(
     case: TowCase,
     *,
@@ -381,6 +399,7 @@ def run_moordyn(
     ic_tmax: float = 120.0,
     ic_thresh: float = 1e-5,
     ic_dt: float = 1.0,
+    ic_dtM: float | None = None,
     stretch_bound: float = 2.0,
     tension_bound: float | None = None,
     quiet: bool = True,
@@ -388,8 +407,8 @@ def run_moordyn(
     """Run ``case`` in MoorDyn with the tow point following ``vehicle_path``.
 
     n_segments:   N, the line's segments (N + 1 nodes).
-    dt:           MoorDyn's internal step dtM (s); written as the ``dtM`` option, so MoorDyn
-                  does not pick it from its CFL rule.
+    dt:           MoorDyn's internal step dtM (s), set with SetDt after the IC (so MoorDyn does
+                  not pick it from its CFL rule).
     t_end:        simulated time (s); the run takes round(t_end / coupling_dt) coupling steps.
     vehicle_path: t -> (position (3,), velocity (3,)), Towline frame (y up), SI.
     output_dt:    sampling interval of the result (s); a multiple of coupling_dt.
@@ -410,6 +429,9 @@ def run_moordyn(
     water_depth:  m, MoorDyn's WtrDpth (default: depth_offset + 10 L + 100); the seabed has zero
                   stiffness and damping anyway.
     ic_tmax, ic_thresh, ic_dt: MoorDyn's TmaxIC (s), threshIC (-), dtIC (s).
+    ic_dtM:       MoorDyn's step during the IC solve (default min(dt, segment_period / 10)); the
+                  run's dt is set with SetDt after Init, so an unstable run dt cannot spoil the
+                  initial condition.
     stretch_bound, tension_bound: the run is declared unstable (MoorDynUnstable) if a node gets
                   farther than stretch_bound * L from the tow point, a segment strain exceeds
                   stretch_bound - 1, or |tension| exceeds tension_bound (N, if given); checked
@@ -451,7 +473,11 @@ def run_moordyn(
     if water_depth is None:
         water_depth = depth_offset + 10.0 * L + 100.0
     if body_start is None:
-        body_start = p0 - np.array([0.0, 1.01 * L, 0.0])
+        # Straight below, stretched by the hanging cable's mean strain: the exact static length
+        # when w_B + w L/2 > 0 (a good first guess lets MoorDyn's IC solver converge; a poor one
+        # can stall it far from equilibrium without any error, see the notes).
+        mean_t = max(case.body_wet_weight + 0.5 * case.wet_weight_per_length * L, 0.0)
+        body_start = p0 - np.array([0.0, L * (1.0 + mean_t / case.EA), 0.0])
     body_start = np.asarray(body_start, dtype=float).reshape(3)
     top_md = to_moordyn(p0, depth_offset)
     body_md = to_moordyn(body_start, depth_offset)
@@ -459,7 +485,9 @@ def run_moordyn(
         raise InputError("depth_offset", depth_offset,
                          "a shift that puts the tow point and body below MoorDyn's surface")
 
-    text = _input_file(case, n, dtM=dt, scheme=scheme, depth_offset=depth_offset,
+    if ic_dtM is None:
+        ic_dtM = min(dt, 0.1 * segment_period(case, n))
+    text = _input_file(case, n, dtM=ic_dtM if initial == "static" else dt, scheme=scheme, depth_offset=depth_offset,
                        water_depth=water_depth, body_md=body_md, top_md=top_md,
                        ic_tmax=ic_tmax, ic_thresh=ic_thresh, ic_dt=ic_dt)
 
@@ -492,10 +520,13 @@ def run_moordyn(
                 err = md.Init_NoIC(system, list(top_md), [0.0, 0.0, 0.0])
             if err != 0:
                 raise SolverError(f"MoorDyn Init failed with error code {err}")
+            line = md.GetLine(system, 1)
+            if initial == "static":
+                _check_hanging_ic(case, n, md, line)
+            cmoordyn.set_dt(system, dt)
             dtM = float(cmoordyn.get_dt(system))  # (the wrapper's GetDt drops the value)
             cfl = float(cmoordyn.get_cfl(system))
             scheme_name = str(cmoordyn.get_tscheme(system))
-            line = md.GetLine(system, 1)
 
             def sample(j: int, t: float, force) -> None:
                 rr = np.array([md.GetLineNodePos(line, i) for i in range(n + 1)])
@@ -573,7 +604,7 @@ def run_moordyn(
         moordyn_version=moordyn_version(),
         meta={"n_segments": n, "coupling_dt": h, "output_dt": output_dt, "t_end": n_steps * h,
               "top_velocity": top_velocity, "initial": initial, "water_depth": water_depth,
-              "ba": case.ba(n), "input_file": text},
+              "ba": case.ba(n), "ic_dtM": ic_dtM, "input_file": text},
     )
 
 
