@@ -238,7 +238,8 @@ def integrate(y0, p, s_out, rtol, atol, max_steps):
             return out, j, MAX_STEPS, nfev, s
         target = s_out[j]
         last = False
-        if s + h >= target:
+        h_free = h  # the step the controller wants, kept across a landing on an output point
+        if s + 1.01 * h >= target:  # land exactly on the output point (no sliver steps)
             h = target - s
             last = True
         for i in range(6):
@@ -278,6 +279,7 @@ def integrate(y0, p, s_out, rtol, atol, max_steps):
                 bad = False  # an ordinary rejection first
                 err = max(err, 1.0 + 1e-9)
         if bad:
+            last = False
             # the trial step left the domain: shrink towards the event, report it when it is
             # located to within hmin (or at once if the current state is already at it)
             if h <= hmin:
@@ -302,8 +304,8 @@ def integrate(y0, p, s_out, rtol, atol, max_steps):
             fac = min(5.0, max(0.2, fac))
             if not last:
                 h *= fac
-            else:
-                h = max(h * fac, h)  # the truncated step says little about the scale
+            else:  # the truncated step says little about the scale: resume the free one
+                h = max(h * fac, min(h_free, 1.01 * h_free * fac))
         else:
             h *= max(0.1, 0.9 * err ** -0.25)
         if h < hmin:

@@ -572,9 +572,12 @@ def solve(system: System, options: SolveOptions | None = None) -> SteadyResult:
             counter[1] += 1
             sols.append(sol)
     lo, hi = bounds
+    lost = len(roots) - len(sols)
     if sols:
         msg = (f"{len(sols)} steady solution{'s' if len(sols) > 1 else ''} for R0 in "
                f"({lo:g}, {hi:g}] m")
+        if lost:
+            msg += f" ({lost} more root{'s' if lost > 1 else ''} whose final integration failed)"
     else:
         good = np.isfinite(scan.residual)
         if good.any():

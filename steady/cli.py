@@ -1,0 +1,276 @@
+"""`towline steady` (every steady solution of one case) and `towline steady sweep`.
+
+Nothing heavy is imported at module level: the numba kernels load inside the handlers.
+Exit codes: 0 solved (at least one solution), 1 no steady solution, 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Any
+
+from towline.errors import InputError
+
+
+def _add_solve_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("solver")
+    g.add_argument("--added-mass", dest="added_mass", metavar="FORM",
+                   help="added-mass form: 'paper' (Eq. 29, default) or 'morison' (as a "
+                        "lumped-mass model applies it)")
+    e = g.add_mutually_exclusive_group()
+    e.add_argument("--elastic", dest="elastic", action="store_const", const=True,
+                   help="elastic cable, stretch T/EA (needs --set cable.EA=...; on by default "
+                        "when cable.EA is given)")
+    e.add_argument("--inextensible", dest="elastic", action="store_const", const=False,
+                   help="ignore cable.EA (the paper's inextensible cable)")
+    g.add_argument("--points", metavar="N", help="points of the output profiles (default 101)")
+    g.add_argument("--json", nargs="?", const="-", metavar="FILE",
+                   help="write the result as JSON (SI) to FILE, or to stdout if no FILE")
+
+
+def register(subparsers) -> None:
+    from towline.scenario import add_scenario_arguments
+
+    p = subparsers.add_parser(
+        "steady", help="steady turn or straight tow: every steady configuration",
+        description="Every steady configuration of the cable and towed body behind a vehicle "
+                    "in a steady turn (Choo & Casarella 1971) or a straight tow. With no "
+                    "arguments: the paper's Fig. 5 case (6 kn on a 1000 ft turn radius).")
+    add_scenario_arguments(p)
+    _add_solve_options(p)
+    p.add_argument("--profile", action="store_true",
+                   help="also print the cable profile (11 points) of each solution")
+    p.set_defaults(func=run_steady, steady_command=None)
+    sub = p.add_subparsers(dest="steady_command", metavar="SUBCOMMAND")
+    s = sub.add_parser(
+        "sweep", argument_default=argparse.SUPPRESS,
+        help="sweep one parameter: table, branches, figures",
+        description="Solve the scenario at each value of one parameter, follow the solution "
+                    "branches, print a table and write PNG figures (side view R vs depth, plan "
+                    "view, R0 and depth vs the parameter).",
+        epilog="VALUES: START:STOP:N (N points, both ends), START:STOP:N:log, or A,B,C; units "
+               "allowed, e.g. --param speed --values 2kn:10kn:9")
+    s.add_argument("--param", required=True,
+                   help="speed, radius, length, ks, or any numeric SECTION.FIELD")
+    s.add_argument("--values", required=True, help="START:STOP:N[:log] or A,B,C")
+    s.add_argument("--out", metavar="DIR", help="write side.png, plan.png, summary.png here")
+    add_scenario_arguments(s)
+    _add_solve_options(s)
+    s.set_defaults(func=run_sweep)
+
+
+# ----------------------------------------------------------------------------- helpers
+def _options(args, sections):
+    from steady.solver import options_from_section
+
+    pts = getattr(args, "points", None)
+    if pts is not None:
+        try:
+            pts = int(pts)
+        except ValueError:
+            raise InputError("--points", args.points, "an integer >= 2") from None
+    am = getattr(args, "added_mass", None)
+    if am is not None and am not in ("paper", "morison"):
+        raise InputError("--added-mass", am, "'paper' or 'morison'")
+    return options_from_section(sections.get("steady"), added_mass=am,
+                                elastic=getattr(args, "elastic", None), points=pts)
+
+
+def _check_json_target(path: str | None) -> None:
+    if path and path != "-":
+        try:
+            with open(path, "a"):
+                pass
+        except OSError as e:
+            raise InputError("--json", path, f"a writable file ({e.strerror})") from None
+
+
+def _write_json(path: str, data: dict[str, Any]) -> None:
+    text = json.dumps(data, indent=1, allow_nan=False)
+    if path == "-":
+        sys.stdout.write(text + "\n")
+    else:
+        with open(path, "w") as f:
+            f.write(text + "\n")
+
+
+def _deg(x: float) -> float:
+    return math.degrees(x)
+
+
+def describe_system(system) -> str:
+    from towline.units import KNOT
+
+    fl, cb, bd, tw = system.fluid, system.cable, system.body, system.tow
+    if tw.straight:
+        mot = f"straight tow at {tw.speed:.4g} m/s ({tw.speed / KNOT:.3g} kn)"
+        if tw.current:
+            mot += f", current {tw.current:.4g} m/s against the course"
+    else:
+        mot = (f"{tw.speed:.4g} m/s ({tw.speed / KNOT:.3g} kn) on a {tw.turn_radius:.5g} m radius,"
+               f" {tw.turn} turn (Omega = {tw.omega:+.5g} rad/s)")
+    lay = "circular" if cb.lay_sign == 0 else f"stranded K_s = {cb.ks:g}, {cb.lay} lay"
+    ea = "inextensible" if cb.EA is None else f"EA = {cb.EA:.4g} N"
+    return (f"  vehicle: {mot}\n"
+            f"  fluid:   {fl.name or 'custom'} (rho {fl.density:.6g} kg/m^3, mu {fl.viscosity:.4g} Pa s)\n"
+            f"  cable:   l = {cb.length:.6g} m, d = {cb.diameter * 1e3:.4g} mm, w = "
+            f"{cb.wet_weight(fl):.4g} N/m in the fluid, {lay}, {ea}\n"
+            f"  body:    {bd.name}, net weight {bd.wet_weight(fl):.5g} N, virtual mass "
+            f"{bd.virtual_mass(fl):.5g} kg")
+
+
+def format_result(res, title: str = "", profile: bool = False) -> str:
+    lines = []
+    if title:
+        lines.append(title)
+    lines.append(describe_system(res.system))
+    el = res.system.cable.EA is not None and res.options.elastic is not False
+    lines.append(f"  solver:  added mass {res.options.added_mass}, "
+                 f"{'elastic' if el else 'inextensible'}; {res.integrations} integrations, "
+                 f"{res.seconds * 1e3:.1f} ms")
+    lines.append("")
+    lines.append(res.message + ".")
+    if res.solutions:
+        if res.mode == "turn":
+            hdr = (f"{'#':>2} {'R0 m':>10} {'depth m':>10} {'T body N':>10} {'T vehicle N':>11} "
+                   f"{'lag deg':>8} {'phi_l':>7} {'psi_l':>7} {'F in N':>9} {'F aft N':>9} "
+                   f"{'F down N':>9} {'resid m':>9}")
+            lines.append(hdr)
+            for k, s in enumerate(res.solutions):
+                f = s.force_on_vehicle
+                lines.append(f"{k + 1:>2} {s.R0:>10.4f} {s.depth:>10.3f} {s.T_body:>10.2f} "
+                             f"{s.T_vehicle:>11.2f} {_deg(s.lag):>8.2f} {_deg(s.phi_vehicle):>7.2f} "
+                             f"{_deg(s.psi_vehicle):>7.2f} {f['inward']:>9.2f} {f['aft']:>9.2f} "
+                             f"{f['down']:>9.2f} {s.residual:>9.1e}"
+                             + ("  (tangent)" if s.tangent else ""))
+        else:
+            lines.append(f"{'#':>2} {'depth m':>10} {'behind m':>10} {'to stbd m':>10} "
+                         f"{'T body N':>10} {'T vehicle N':>11} {'phi_l deg':>9} {'F aft N':>9} "
+                         f"{'F down N':>9}")
+            for k, s in enumerate(res.solutions):
+                f = s.force_on_vehicle
+                lines.append(f"{k + 1:>2} {s.depth:>10.3f} {-s.body_offset['x']:>10.3f} "
+                             f"{s.lateral_offset:>10.3f} {s.T_body:>10.2f} {s.T_vehicle:>11.2f} "
+                             f"{_deg(s.phi_vehicle):>9.2f} {f['aft']:>9.2f} {f['down']:>9.2f}")
+        lines.append("  (phi_l, psi_l: the paper's cable angles at the vehicle; lag: theta(l), "
+                     "the body's angle behind the vehicle; F: force of the cable on the vehicle)")
+        if profile:
+            import numpy as np
+
+            for k, s in enumerate(res.solutions):
+                l_ = res.system.cable.length
+                pr = s.profile(np.linspace(0.0, l_, 11))
+                lines.append(f"\nprofile of solution {k + 1} (s from the body; x fwd, y up, "
+                             f"z stbd from the vehicle):")
+                lines.append(f"{'s m':>9} {'T N':>10} {'phi deg':>8} {'psi deg':>8} {'R m':>9} "
+                             f"{'theta deg':>9} {'Y m':>9} {'x m':>9} {'y m':>9} {'z m':>9}")
+                for i in range(len(pr.s)):
+                    lines.append(f"{pr.s[i]:>9.2f} {pr.T[i]:>10.2f} {_deg(pr.phi[i]):>8.2f} "
+                                 f"{_deg(pr.psi[i]):>8.2f} {pr.R[i]:>9.3f} "
+                                 f"{_deg(pr.theta[i]):>9.2f} {pr.Y[i]:>9.3f} {pr.x[i]:>9.3f} "
+                                 f"{pr.y[i]:>9.3f} {pr.z[i]:>9.3f}")
+    elif res.scan is not None:
+        import numpy as np
+
+        sc = res.scan
+        lines.append("residual R(l; R0) - R_l over the range scanned:")
+        idx = np.unique(np.linspace(0, len(sc.R0) - 1, 16).astype(int))
+        for i in idx:
+            r = sc.residual[i]
+            lines.append(f"  R0 = {sc.R0[i]:>12.5g} m  residual = "
+                         + (f"{r:>12.5g} m" if np.isfinite(r) else
+                            f"{'none':>12}   ({E_text(sc.status[i])} at s = {sc.s_stop[i]:.4g} m)"))
+        for a, b, why in sc.failed_intervals():
+            lines.append(f"  no solution for R0 in [{a:.5g}, {b:.5g}] m: {why}")
+    return "\n".join(lines)
+
+
+def E_text(code) -> str:
+    from steady.equations import STATUS_TEXT
+
+    return STATUS_TEXT[int(code)]
+
+
+# ----------------------------------------------------------------------------- handlers
+def run_steady(args) -> int:
+    from towline.scenario import scenario_from_args
+
+    sc = scenario_from_args(args)
+    options = _options(args, sc.sections)
+    _check_json_target(args.json)
+    from steady.solver import solve
+
+    res = solve(sc.system, options)
+    if args.json:
+        d = res.to_dict()
+        d["scenario"] = {"source": sc.source_name}
+        _write_json(args.json, d)
+    if args.json != "-":
+        desc = sc.raw.get("description", "")
+        title = f"towline steady: {sc.source_name}" + (f" -- {desc}" if desc else "")
+        print(format_result(res, title, profile=args.profile))
+    return 0 if res.ok else 1
+
+
+def run_sweep(args) -> int:
+    from towline.scenario import raw_from_args
+
+    for k, v in (("json", None), ("out", None), ("points", None), ("added_mass", None),
+                 ("elastic", None), ("preset", None), ("scenario", None), ("set", [])):
+        if not hasattr(args, k):
+            setattr(args, k, v)
+    for k in ("speed", "radius", "turn", "length", "ks", "lay"):
+        if not hasattr(args, k):
+            setattr(args, k, None)
+    raw, name, _text = raw_from_args(args)
+    from steady.sweep import parse_values, resolve_param
+    from towline.scenario import build_system
+
+    sc = build_system(raw)  # the base case: bad input stops here, before any computing
+    sec, fld, kind = resolve_param(args.param)
+    values = parse_values(args.values, kind)
+    options = _options(args, sc.sections)
+    _check_json_target(args.json)
+    if args.out:
+        from pathlib import Path
+
+        try:
+            Path(args.out).mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise InputError("--out", args.out, f"a writable directory ({e.strerror})") from None
+    from tqdm import tqdm
+
+    from steady.sweep import run_sweep as _run
+
+    with tqdm(total=len(values), desc=f"sweep {args.param}", file=sys.stderr, disable=None,
+              leave=False) as bar:
+        sw = _run(raw, args.param, values, options, progress=lambda i: bar.update(1))
+    if args.json:
+        _write_json(args.json, sw.to_dict())
+    figs = []
+    if args.out:
+        from steady.figures import write_sweep_figures
+
+        figs = write_sweep_figures(sw, args.out)
+    if args.json != "-":
+        print(f"towline steady sweep: {name}, {sec}.{fld} over {len(values)} values")
+        print(describe_system(sc.system))
+        print(f"{'value (SI)':>12} {'n':>2} {'branch':>6} {'R0 m':>10} {'depth m':>10} "
+              f"{'T vehicle N':>11} {'lag deg':>8}")
+        bmap = {(i, j): b.id for b in sw.branches for i, j in b.points}
+        for i, (v, r, e) in enumerate(zip(sw.values, sw.results, sw.errors)):
+            if r is None:
+                print(f"{v:>12.5g}  -  {e}")
+                continue
+            if not r.solutions:
+                print(f"{v:>12.5g} {0:>2}   none  {r.message}")
+            for j, s in enumerate(r.solutions):
+                print(f"{v:>12.5g} {len(r.solutions):>2} {bmap[(i, j)]:>6} {s.R0:>10.4f} "
+                      f"{s.depth:>10.3f} {s.T_vehicle:>11.2f} {_deg(s.lag):>8.2f}")
+        print(f"{len(sw.branches)} branch{'es' if len(sw.branches) != 1 else ''}")
+        for f in figs:
+            print(f"wrote {f}")
+    return 0 if any(r is not None and r.ok for r in sw.results) else 1
