@@ -1,0 +1,255 @@
+"""Model and solver options of the lumped-mass simulator, the [lumped] section, and the kernel
+parameter vector built from a steady.model.System.
+
+Defaults (and why):
+
+* ``n_segments = 40``.  The lumped model's settled shape differs from the continuum (elastic
+  steady solver) by O(1/N^2) (midpoint lumping of distributed loads; tests/test_lumped_steady.py
+  shows the error falling with N); at N = 40 the settled body radius, depth and top tension of
+  the paper's Fig. 5 case are within about 0.1 % of the continuum, well under the percent-level
+  differences the paper's figures resolve, while a run to convergence stays a few seconds.
+* ``EA``: the cable's EA; for the paper's inextensible cable a stiff-but-finite default
+  ``E A`` with ``E = 1e11 Pa`` (steel wire rope's effective modulus, about half of steel's
+  2e11 Pa, on the full area ``pi d^2 / 4``).  Static stretch is then ``T / EA`` ~ 1e-4 for the
+  paper's cases, and the elastic steady solver with the same EA is the like-for-like reference.
+* internal damping ratio ``zeta = 0.8`` of the highest axial mode (MoorDyn's convention, Hall &
+  Goupee 2015): ``c_int = zeta L0 sqrt(EA m)`` (N s), i.e. ``c_int = 2 zeta EA / omega_max``
+  with ``omega_max = 2 sqrt(EA / (m L0^2))``.  Lower axial modes get ``zeta omega / omega_max``.
+* ``dt``: RK4's stability limit on the highest axial mode.  A chain of masses ``m L0`` and
+  springs ``EA / L0`` has ``omega_max = 2 sqrt(EA / (m L0^2))`` (the lighter body-end node has
+  the body's mass added; added mass acts only normal to the segment, so it does not lower the
+  axial frequency).  The damped mode's eigenvalue is ``omega (-zeta +- i sqrt(1 - zeta^2))``;
+  RK4's stability region reaches ``|z| = 2.785`` on the negative real axis and ``2.83`` on the
+  imaginary axis, and at least 2.6 in between, so ``dt = safety * 2.6 / omega_max`` with
+  ``safety = 0.8``.  Transverse modes (``2 sqrt(T / (m_eff L0^2))``, T << EA) and drag
+  (relaxation rate ``d f_n / d V / m_eff``) are checked too and the smallest limit wins.
+* ``tol = 1e-4`` of the cable length: the shape's peak-to-peak change over the last revolution
+  (or straight-leg window).  The lumped model's discretization error at the default N is ~1e-3
+  of the length, so a residual transient 10x smaller does not blur the comparison with the
+  steady solver.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from steady import forces as F
+from steady.model import System
+from towline.errors import InputError
+from towline.units import parse
+
+from . import kernel as K
+
+DEFAULT_N = 40
+E_DEFAULT = 1.0e11  # Pa, effective modulus of steel wire rope for an inextensible cable
+DEFAULT_ZETA = 0.8
+DEFAULT_SAFETY = 0.8
+RK4_RADIUS = 2.6  # |z| RK4 is stable for, in every direction between the imaginary and real axes
+DEFAULT_TOL = 1.0e-4
+DEFAULT_STRETCH_LIMIT = 0.10
+DEFAULT_MAX_TIME = 20000.0  # s
+
+
+@dataclass(frozen=True, kw_only=True)
+class LumpedOptions:
+    """Model and solver options (SI).
+
+    n_segments: N (>= 1).  EA: N (None: the cable's, or E_DEFAULT * A if inextensible).
+    damping_ratio: internal axial damping as a ratio of critical on the highest axial mode.
+    current: (3,) m/s uniform current (inertial); None = from tow.current (against the
+      vehicle's initial course) or still fluid.
+    dt: s (None: automatic, see module doc); dt_safety: factor on the stability limit.
+    output_interval: s between samples (rounded to a whole number of steps).
+    tol: convergence tolerance (fraction of the cable length).
+    window: s, straight-leg convergence window (None: max(60 s, cable length / speed)).
+    max_time: s of simulated time at most.  stretch_limit: strain taken as a blow-up.
+    initial: 'steady' (the steady solver's solution for the first leg's motion), 'hanging'
+      (hanging still below the vehicle, moving with it).
+    """
+
+    n_segments: int = DEFAULT_N
+    EA: float | None = None
+    damping_ratio: float = DEFAULT_ZETA
+    current: tuple[float, float, float] | None = None
+    dt: float | None = None
+    dt_safety: float = DEFAULT_SAFETY
+    output_interval: float = 1.0
+    tol: float = DEFAULT_TOL
+    window: float | None = None
+    max_time: float = DEFAULT_MAX_TIME
+    stretch_limit: float = DEFAULT_STRETCH_LIMIT
+    initial: str = "steady"
+
+    def __post_init__(self):
+        n = self.n_segments
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1 or n > 100000:
+            raise InputError("lumped.segments", n, "a whole number of segments from 1 to 100000")
+
+        def pos(name, x, strict=True, allow_none=False, maximum=None):
+            if x is None and allow_none:
+                return
+            if isinstance(x, bool) or not isinstance(x, (int, float)) or math.isnan(x) \
+                    or math.isinf(x) or x < 0 or (strict and x == 0) \
+                    or (maximum is not None and x > maximum):
+                what = f"a finite number {'>' if strict else '>='} 0"
+                if maximum is not None:
+                    what += f" and <= {maximum:g}"
+                raise InputError(name, x, what)
+
+        pos("lumped.EA", self.EA, allow_none=True)
+        pos("lumped.damping_ratio", self.damping_ratio, strict=False, maximum=1.0)
+        pos("lumped.dt", self.dt, allow_none=True)
+        pos("lumped.dt_safety", self.dt_safety, maximum=1.0)
+        pos("lumped.output_interval", self.output_interval)
+        pos("lumped.tol", self.tol, maximum=1.0)
+        pos("lumped.window", self.window, allow_none=True)
+        pos("lumped.max_time", self.max_time)
+        pos("lumped.stretch_limit", self.stretch_limit)
+        if self.initial not in ("steady", "hanging"):
+            raise InputError("lumped.initial", self.initial, "'steady' or 'hanging'")
+        if self.current is not None:
+            c = self.current
+            if len(c) != 3 or not all(isinstance(x, (int, float)) and math.isfinite(x) for x in c):
+                raise InputError("lumped.current", c, "three finite numbers (m/s), [x, y, z]")
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["current"] = list(self.current) if self.current is not None else None
+        return d
+
+
+LUMPED_FIELDS = {"segments": "int", "EA": "stiffness", "damping_ratio": "dimensionless",
+                 "current": "vector", "dt": "time", "dt_safety": "dimensionless",
+                 "output_interval": "time", "tol": "dimensionless", "window": "time",
+                 "max_time": "time", "stretch_limit": "dimensionless", "initial": "str"}
+
+
+def options_from_section(sec: dict[str, Any], **over) -> LumpedOptions:
+    """LumpedOptions from a raw [lumped] section (values may carry units), then keyword
+    overrides (None = keep).  Raises InputError."""
+    kw: dict[str, Any] = {}
+    for key, val in sec.items():
+        f = f"lumped.{key}"
+        if key not in LUMPED_FIELDS:
+            raise InputError(f, val, "a known field of [lumped]: " + ", ".join(LUMPED_FIELDS))
+        kind = LUMPED_FIELDS[key]
+        if kind == "int":
+            if isinstance(val, bool) or not isinstance(val, int):
+                raise InputError(f, val, "a whole number")
+            kw["n_segments"] = val
+        elif kind == "str":
+            kw[key] = val
+        elif kind == "vector":
+            if not isinstance(val, list) or len(val) != 3:
+                raise InputError(f, val, "three numbers [x, y, z] (m/s)")
+            kw[key] = tuple(parse(x, "speed", f) for x in val)
+        else:
+            kw[key] = parse(val, kind, f)
+    for k, v in over.items():
+        if v is not None:
+            kw[k] = v
+    return LumpedOptions(**kw)
+
+
+@dataclass(frozen=True)
+class Discretization:
+    """Everything derived from (System, LumpedOptions) that the kernel needs (SI)."""
+
+    prm: np.ndarray
+    n_segments: int
+    L0: float
+    EA: float
+    EA_default: bool
+    c_int: float
+    m: float
+    w: float
+    m_a: float
+    omega_axial: float
+    dt_limits: dict[str, float]
+    dt: float
+    current: tuple[float, float, float]
+
+    def model_options(self) -> dict[str, Any]:
+        return {"segments": self.n_segments, "EA": self.EA,
+                "EA_source": "default E=1e11 Pa * A (cable inextensible)" if self.EA_default
+                else "cable", "internal_damping_Ns": self.c_int,
+                "added_mass": "morison (normal to segment, per unstretched length)",
+                "drag_on": "stretched length", "current": list(self.current),
+                "omega_axial_max": self.omega_axial}
+
+
+def ea_of(system: System, opts: LumpedOptions) -> tuple[float, bool]:
+    if opts.EA is not None:
+        return float(opts.EA), False
+    if system.cable.EA is not None:
+        return float(system.cable.EA), False
+    return E_DEFAULT * system.cable.area, True
+
+
+def discretize(system: System, opts: LumpedOptions, *, max_speed: float | None = None,
+               max_tension: float | None = None) -> Discretization:
+    """Kernel parameters and the automatic time step.
+
+    max_speed (m/s) and max_tension (N) bound the drag and transverse-wave limits on dt
+    (defaults: the tow speed and the hanging tension w_B + w l, times 3)."""
+    fl, cb, bd, tow = system.fluid, system.cable, system.body, system.tow
+    n = int(opts.n_segments)
+    L0 = cb.length / n
+    ea, ea_default = ea_of(system, opts)
+    m = cb.mass(fl)
+    w = cb.wet_weight(fl)
+    m_a = cb.added_mass(fl)
+    m_node = m * L0
+    omega = 2.0 * math.sqrt(ea / (m * L0 * L0))
+    c_int = opts.damping_ratio * L0 * math.sqrt(ea * m)
+    if opts.current is not None:
+        cur = tuple(float(x) for x in opts.current)
+    else:
+        cur = (-float(tow.current), 0.0, 0.0)  # against the initial course (+x)
+    prm = np.zeros(K.N_PRM)
+    prm[K.I_EA] = ea
+    prm[K.I_CINT] = c_int
+    prm[K.I_L0] = L0
+    prm[K.I_MSEG] = m_node
+    prm[K.I_WSEG] = w * L0
+    prm[K.I_MASEG] = m_a * L0
+    prm[K.I_D] = cb.diameter
+    prm[K.I_RHO] = fl.density
+    prm[K.I_MU] = fl.viscosity
+    prm[K.I_CDLAW] = cb.cd_law
+    prm[K.I_CD] = cb.cd_normal
+    prm[K.I_CTLAW] = cb.ct_law
+    prm[K.I_CT] = cb.ct
+    prm[K.I_KS] = cb.ks
+    prm[K.I_LAY] = cb.lay_sign
+    prm[K.I_MB] = bd.virtual_mass(fl)
+    prm[K.I_WB] = bd.wet_weight(fl)
+    prm[K.I_BLAW] = bd.drag_law_code
+    prm[K.I_CDA] = bd.cda
+    prm[K.I_DREF] = float(bd.reference_diameter or 0.0)
+    prm[K.I_CLA] = bd.cla
+    prm[K.I_CURX], prm[K.I_CURY], prm[K.I_CURZ] = cur
+    prm[K.I_STRETCH] = opts.stretch_limit
+    # --- time-step limits (s)
+    limits = {"axial": RK4_RADIUS / omega}
+    u = max_speed if max_speed is not None else 3.0 * (tow.speed + abs(tow.current)) + 1e-9
+    tmax = max_tension if max_tension is not None else \
+        3.0 * (abs(bd.wet_weight(fl)) + abs(w) * cb.length) + 1e-9
+    m_eff = m_node + m_a * L0
+    limits["transverse"] = RK4_RADIUS / (2.0 * math.sqrt(tmax / L0 / m_eff))
+    if fl.density > 0.0 and u > 0.0:
+        # d f_n / d V_n ~ 2 f_n / V_n per unit length, relaxation rate over m_eff per length
+        dfn = 2.0 * F.normal_drag(u, cb.diameter, fl.density, fl.viscosity, cb.cd_law,
+                                  cb.cd_normal) / u
+        rate = dfn / (m + m_a)
+        if rate > 0.0:
+            limits["drag"] = 2.785 / rate
+    dt_auto = opts.dt_safety * min(limits.values())
+    dt = float(opts.dt) if opts.dt is not None else dt_auto
+    return Discretization(prm=prm, n_segments=n, L0=L0, EA=ea, EA_default=ea_default,
+                          c_int=c_int, m=m, w=w, m_a=m_a, omega_axial=omega,
+                          dt_limits=limits, dt=dt, current=cur)

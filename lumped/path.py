@@ -1,0 +1,447 @@
+"""The vehicle's prescribed path: a sequence of legs (straight, arc to port or starboard, turn
+entry and exit with an optional finite rate of turn, speed changes), evaluated in numba.
+
+Kinematics (SI: m, s, rad).  The vehicle moves at speed ``U(t)`` with signed path curvature
+``kappa(t)`` (1/m, > 0 = turning to PORT, the paper's Omega > 0).  Its heading ``h`` obeys
+``dh/dt = U kappa`` and its position ``dp/dt = U f(h)`` with ``f(h) = (cos h, 0, -sin h)``
+(lumped/stream.py: a port turn is counter-clockwise seen from above, ``h`` grows).
+
+The path is cut into *pieces*, in each of which ``U`` and ``kappa`` are linear in time
+(``U = U0 + a tau``, ``kappa = k0 + dk tau``), so the heading is a cubic polynomial in ``tau``
+and the velocity is continuous everywhere (the acceleration jumps where a ramp starts or
+stops, or where a turn is entered without a transition).  Position: closed form in pieces of
+constant speed and curvature (straight lines and circular arcs); in ramp pieces a table of
+positions every ``<= 0.25 s`` (5-point Gauss-Legendre, exact to rounding for these smooth
+integrands) plus a 5-point Gauss-Legendre integral from the nearest table point.
+
+A leg that runs "until converged" has an open end (duration inf) until the simulator decides
+it has converged; :meth:`Path.with_leg_end` then rebuilds the pieces with that end time, so the
+legs after it start from the vehicle's state at that moment.  A path is fully described by its
+leg specs and those end times (both go into checkpoints).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from towline.errors import InputError
+from towline.jit import njit
+from towline.units import parse
+
+# piece columns
+P_T0, P_DUR, P_U0, P_A, P_K0, P_DK, P_H0, P_X0, P_Z0, P_LEG, P_TAB, P_NTAB, P_DTAB = range(13)
+N_PCOL = 13
+
+_GL_X = np.array([-0.9061798459386640, -0.5384693101056831, 0.0, 0.5384693101056831,
+                  0.9061798459386640])
+_GL_W = np.array([0.2369268850561891, 0.4786286704993665, 0.5688888888888889,
+                  0.4786286704993665, 0.2369268850561891])
+
+LEG_KINDS = ("straight", "turn")
+TABLE_STEP = 0.25  # s, spacing of the position table in ramp pieces
+
+
+@njit
+def _heading(pc, tau):
+    """Heading (rad) at time tau (s) into piece pc: h0 + U0 k0 tau + (U0 dk + a k0) tau^2/2
+    + a dk tau^3/3 (the integral of U kappa)."""
+    u0 = pc[P_U0]
+    a = pc[P_A]
+    k0 = pc[P_K0]
+    dk = pc[P_DK]
+    return pc[P_H0] + tau * (u0 * k0 + tau * (0.5 * (u0 * dk + a * k0) + tau * (a * dk / 3.0)))
+
+
+@njit
+def _gl_int(pc, ta, tb, gx, gw):
+    """Integral of U f(h) from ta to tb (s) in piece pc: (dx, dz) in m (5-point Gauss-Legendre)."""
+    half = 0.5 * (tb - ta)
+    mid = 0.5 * (tb + ta)
+    sx = 0.0
+    sz = 0.0
+    for q in range(5):
+        tq = mid + half * gx[q]
+        h = _heading(pc, tq)
+        u = pc[P_U0] + pc[P_A] * tq
+        sx += gw[q] * u * math.cos(h)
+        sz -= gw[q] * u * math.sin(h)
+    return sx * half, sz * half
+
+
+@njit
+def find_piece(pieces, t):
+    """Index of the piece containing time t (s): the last piece whose start is <= t."""
+    n = pieces.shape[0]
+    i = 0
+    while i + 1 < n and pieces[i + 1, P_T0] <= t:
+        i += 1
+    return i
+
+
+@njit
+def vehicle_state(pieces, table, y0, t, out):
+    """Vehicle position, velocity and acceleration at time t (s).
+
+    pieces: (n, 13) piece table; table: (m, 2) positions (x, z) for ramp pieces; y0: height (m).
+    out: (10,) filled with x, y, z (m), vx, vy, vz (m/s), ax, ay, az (m/s^2), heading (rad)."""
+    i = find_piece(pieces, t)
+    pc = pieces[i]
+    tau = t - pc[P_T0]
+    if tau < 0.0:  # before the first piece: hold the start (only for t < 0)
+        tau = 0.0
+    u0 = pc[P_U0]
+    a = pc[P_A]
+    k0 = pc[P_K0]
+    dk = pc[P_DK]
+    h = _heading(pc, tau)
+    u = u0 + a * tau
+    kap = k0 + dk * tau
+    ch = math.cos(h)
+    sh = math.sin(h)
+    if a == 0.0 and dk == 0.0:
+        if k0 == 0.0:
+            x = pc[P_X0] + u0 * tau * ch
+            z = pc[P_Z0] - u0 * tau * sh
+        else:
+            h0 = pc[P_H0]
+            # sin h - sin h0 and cos h - cos h0 in product form (no cancellation for small turns)
+            hm = 0.5 * (h + h0)
+            s2 = math.sin(0.5 * (h - h0))
+            x = pc[P_X0] + 2.0 * math.cos(hm) * s2 / k0
+            z = pc[P_Z0] - 2.0 * math.sin(hm) * s2 / k0
+    else:
+        dtab = pc[P_DTAB]
+        k = int(tau / dtab)
+        ntab = int(pc[P_NTAB])
+        if k > ntab - 1:
+            k = ntab - 1
+        if k < 0:
+            k = 0
+        j = int(pc[P_TAB]) + k
+        dx, dz = _gl_int(pc, k * dtab, tau, _GL_X, _GL_W)
+        x = table[j, 0] + dx
+        z = table[j, 1] + dz
+    out[0] = x
+    out[1] = y0
+    out[2] = z
+    out[3] = u * ch
+    out[4] = 0.0
+    out[5] = -u * sh
+    hd = u * kap  # heading rate
+    out[6] = a * ch - u * hd * sh
+    out[7] = 0.0
+    out[8] = -a * sh - u * hd * ch
+    out[9] = h
+
+
+@njit
+def _build_table(pc, ntab, dtab, gx, gw, out):
+    """Positions (x, z) at tau = k dtab, k = 0..ntab-1, by chaining 5-point Gauss-Legendre."""
+    x = pc[P_X0]
+    z = pc[P_Z0]
+    for k in range(ntab):
+        out[k, 0] = x
+        out[k, 1] = z
+        dx, dz = _gl_int(pc, k * dtab, (k + 1) * dtab, gx, gw)
+        x += dx
+        z += dz
+
+
+# ----------------------------------------------------------------------------- legs (Python)
+@dataclass(frozen=True)
+class Leg:
+    """One leg of the vehicle's path (SI).
+
+    kind: 'straight' or 'turn'; radius (m) and direction ('port'/'starboard') for a turn.
+    duration: s (inf with until='converged': the simulator ends it when the system settles).
+    angle: heading change of a turn (rad; instead of duration, constant speed only).
+    transition: s, time over which the path curvature ramps linearly from the previous leg's
+      value to this leg's (0 = instant rudder; a finite rate of turn otherwise).
+    speed: target speed (m/s; None = keep), reached by a linear ramp over speed_ramp s.
+    """
+
+    kind: str
+    radius: float = math.inf
+    direction: str = "port"
+    duration: float = math.inf
+    until: str | None = None
+    angle: float | None = None
+    transition: float = 0.0
+    speed: float | None = None
+    speed_ramp: float = 0.0
+
+    @property
+    def curvature(self) -> float:
+        if self.kind == "straight":
+            return 0.0
+        return (1.0 if self.direction == "port" else -1.0) / self.radius
+
+    @property
+    def open_ended(self) -> bool:
+        return math.isinf(self.duration) and self.angle is None
+
+    def to_dict(self) -> dict[str, Any]:
+        d = {"kind": self.kind, "duration": "inf" if math.isinf(self.duration) else self.duration,
+             "until": self.until, "transition": self.transition, "speed_ramp": self.speed_ramp}
+        if self.kind == "turn":
+            d.update(radius=self.radius, direction=self.direction)
+        if self.angle is not None:
+            d["angle"] = self.angle
+        if self.speed is not None:
+            d["speed"] = self.speed
+        return d
+
+
+def _num(sec: dict, key: str, kind: str, field: str, default=None, minimum=0.0, strict=False):
+    if key not in sec:
+        return default
+    v = sec[key]
+    if isinstance(v, str) and v.strip().lower() == "inf":
+        x = math.inf
+    else:
+        x = parse(v, kind, field)
+    if math.isnan(x) or x < minimum or (strict and x == minimum):
+        raise InputError(field, v, f"a {kind} {'>' if strict else '>='} {minimum:g}")
+    return x
+
+
+LEG_FIELDS = ("kind", "radius", "direction", "duration", "until", "angle", "transition",
+              "speed", "speed_ramp")
+
+
+def leg_from_dict(sec: dict[str, Any], i: int) -> Leg:
+    """A Leg from a raw [[path.legs]] table (values may carry units).  Raises InputError."""
+    pre = f"path.legs[{i}]"
+    if not isinstance(sec, dict):
+        raise InputError(pre, sec, "a table of leg fields")
+    for k in sec:
+        if k not in LEG_FIELDS:
+            raise InputError(f"{pre}.{k}", sec[k], "a leg field: " + ", ".join(LEG_FIELDS))
+    kind = sec.get("kind", "turn" if "radius" in sec else "straight")
+    if kind not in LEG_KINDS:
+        raise InputError(f"{pre}.kind", kind, "'straight' or 'turn'")
+    until = sec.get("until")
+    if until not in (None, "converged"):
+        raise InputError(f"{pre}.until", until, "'converged' (or leave it out)")
+    duration = _num(sec, "duration", "time", f"{pre}.duration", math.inf, strict=True)
+    angle = sec.get("angle")
+    if angle is not None:
+        angle = _num(sec, "angle", "angle", f"{pre}.angle", None, strict=True)
+        if kind != "turn":
+            raise InputError(f"{pre}.angle", sec["angle"], "an angle only on a turn leg")
+        if "duration" in sec or until:
+            raise InputError(f"{pre}.angle", sec["angle"],
+                             "either angle, duration or until='converged', one of them")
+    if until and "duration" in sec:
+        raise InputError(f"{pre}.duration", sec["duration"],
+                         "no duration with until = 'converged'")
+    if angle is None and not until and math.isinf(duration):
+        until = "converged"
+    radius = math.inf
+    direction = "port"
+    if kind == "turn":
+        if "radius" not in sec:
+            raise InputError(f"{pre}.radius", None, "a turn radius (m) for a turn leg")
+        radius = _num(sec, "radius", "length", f"{pre}.radius", strict=True)
+        if math.isinf(radius):
+            raise InputError(f"{pre}.radius", sec["radius"], "a finite radius (use a straight leg)")
+        direction = sec.get("direction", "port")
+        if direction not in ("port", "starboard"):
+            raise InputError(f"{pre}.direction", direction, "'port' or 'starboard'")
+    elif "radius" in sec or "direction" in sec:
+        k = "radius" if "radius" in sec else "direction"
+        raise InputError(f"{pre}.{k}", sec[k], "no radius/direction on a straight leg")
+    transition = _num(sec, "transition", "time", f"{pre}.transition", 0.0)
+    speed = _num(sec, "speed", "speed", f"{pre}.speed", None)
+    speed_ramp = _num(sec, "speed_ramp", "time", f"{pre}.speed_ramp", 0.0)
+    if math.isinf(transition) or math.isinf(speed_ramp):
+        raise InputError(f"{pre}.transition", sec.get("transition"), "a finite time")
+    if not math.isinf(duration) and (transition > duration or speed_ramp > duration):
+        raise InputError(f"{pre}.duration", sec["duration"],
+                         "a duration >= the leg's transition and speed_ramp times")
+    if angle is not None and speed is not None:
+        raise InputError(f"{pre}.speed", sec["speed"], "no speed change on a leg given by angle")
+    return Leg(kind=kind, radius=radius, direction=direction, duration=duration, until=until,
+               angle=angle, transition=transition, speed=speed, speed_ramp=speed_ramp)
+
+
+def legs_from_section(sec: dict[str, Any], tow) -> list[Leg]:
+    """The legs of a [path] section, or the default when it has none: the scenario's tow
+    (a turn of tow.turn_radius, or straight) until converged, then (for a turn) a straight leg
+    until converged, i.e. turn entry and exit."""
+    for k in sec:
+        if k not in ("legs",):
+            raise InputError(f"path.{k}", sec[k], "a known field of [path]: legs")
+    raw = sec.get("legs")
+    if raw is None:
+        return default_legs(tow)
+    if not isinstance(raw, list) or not raw:
+        raise InputError("path.legs", raw, "a non-empty list of legs ([[path.legs]] tables)")
+    return [leg_from_dict(d, i) for i, d in enumerate(raw)]
+
+
+def default_legs(tow) -> list[Leg]:
+    if tow.straight:
+        return [Leg(kind="straight", until="converged")]
+    return [Leg(kind="turn", radius=tow.turn_radius, direction=tow.turn, until="converged"),
+            Leg(kind="straight", until="converged")]
+
+
+# ----------------------------------------------------------------------------- path
+@dataclass
+class Path:
+    """The legs and the start state; ``pieces``/``table`` are what the kernels evaluate.
+
+    speed0: m/s at t = t_start; heading0: rad; pos0: (x, y, z) m; curvature0: the path
+    curvature before the first leg (1/m; the first leg's transition ramps from it).
+    leg_ends: {leg index: end time (s)} for open-ended legs the simulator has ended."""
+
+    legs: list[Leg]
+    speed0: float
+    heading0: float = 0.0
+    pos0: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    curvature0: float = 0.0
+    t_start: float = 0.0
+    leg_ends: dict[int, float] = field(default_factory=dict)
+    pieces: np.ndarray = field(init=False, repr=False)
+    table: np.ndarray = field(init=False, repr=False)
+    leg_starts: list[float] = field(init=False)
+
+    def __post_init__(self):
+        if not self.legs:
+            raise InputError("path.legs", [], "at least one leg")
+        self._build()
+
+    def with_leg_end(self, leg: int, t_end: float) -> "Path":
+        ends = dict(self.leg_ends)
+        ends[leg] = float(t_end)
+        return replace(self, leg_ends=ends)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"legs": [lg.to_dict() for lg in self.legs], "speed0": self.speed0,
+                "heading0": self.heading0, "pos0": list(self.pos0),
+                "curvature0": self.curvature0, "t_start": self.t_start,
+                "leg_ends": {str(k): v for k, v in self.leg_ends.items()}}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "Path":
+        legs = [Leg(**{k: (math.inf if v == "inf" else v) for k, v in lg.items()})
+                for lg in d["legs"]]
+        return cls(legs=legs, speed0=d["speed0"], heading0=d["heading0"], pos0=tuple(d["pos0"]),
+                   curvature0=d["curvature0"], t_start=d["t_start"],
+                   leg_ends={int(k): v for k, v in d["leg_ends"].items()})
+
+    # -- build the piece table
+    def _build(self):
+        rows: list[list[float]] = []
+        tabs: list[np.ndarray] = []
+        ntab_total = 0
+        t = self.t_start
+        u = self.speed0
+        k = self.curvature0
+        h = self.heading0
+        x, y0, z = self.pos0
+        self.leg_starts = []
+        open_end = False
+        for li, leg in enumerate(self.legs):
+            if open_end:  # after an open-ended leg not yet ended: unknown start
+                self.leg_starts.append(math.nan)
+                continue
+            self.leg_starts.append(t)
+            k_t = leg.curvature
+            u_t = u if leg.speed is None else leg.speed
+            tr = leg.transition if k_t != k else 0.0
+            sr = leg.speed_ramp if u_t != u else 0.0
+            if u_t != u and sr == 0.0:
+                raise InputError(f"path.legs[{li}].speed_ramp", leg.speed_ramp,
+                                 "a time > 0 (s) to change the speed over (the velocity must "
+                                 "stay continuous)")
+            dur = leg.duration
+            if leg.angle is not None:
+                # heading change during the curvature ramp (constant speed): u (k + k_t)/2 tr
+                done = abs(u * 0.5 * (k + k_t) * tr)
+                if u * abs(k_t) == 0.0:
+                    raise InputError(f"path.legs[{li}].angle", leg.angle, "a turn at speed > 0")
+                rem = (leg.angle - done) / (u * abs(k_t))
+                if rem < 0:
+                    raise InputError(f"path.legs[{li}].angle", leg.angle,
+                                     f"an angle >= the {done:.4g} rad turned during the transition")
+                dur = tr + rem
+            if li in self.leg_ends:
+                dur = self.leg_ends[li] - t
+                if dur < max(tr, sr):
+                    dur = max(tr, sr)
+            cuts = [c for c in sorted({0.0, tr, sr, dur}) if c <= dur]
+            for a_, b_ in zip(cuts[:-1], cuts[1:]):
+                if b_ <= a_:
+                    continue
+                # values at the piece start, and rates
+                def kap(tt):
+                    return k_t if tr == 0.0 or tt >= tr else k + (k_t - k) * tt / tr
+
+                def spd(tt):
+                    return u_t if sr == 0.0 or tt >= sr else u + (u_t - u) * tt / sr
+
+                dk = 0.0 if (tr == 0.0 or a_ >= tr) else (k_t - k) / tr
+                da = 0.0 if (sr == 0.0 or a_ >= sr) else (u_t - u) / sr
+                pc = np.zeros(N_PCOL)
+                pc[P_T0] = t + a_
+                pc[P_DUR] = b_ - a_
+                pc[P_U0] = spd(a_)
+                pc[P_A] = da
+                pc[P_K0] = kap(a_)
+                pc[P_DK] = dk
+                pc[P_H0] = h
+                pc[P_X0] = x
+                pc[P_Z0] = z
+                pc[P_LEG] = li
+                if da != 0.0 or dk != 0.0:
+                    d = b_ - a_
+                    ntab = max(4, int(math.ceil(d / TABLE_STEP))) + 1
+                    dtab = d / (ntab - 1)
+                    tb = np.zeros((ntab, 2))
+                    _build_table(pc, ntab, dtab, _GL_X, _GL_W, tb)
+                    pc[P_TAB] = ntab_total
+                    pc[P_NTAB] = ntab
+                    pc[P_DTAB] = dtab
+                    tabs.append(tb)
+                    ntab_total += ntab
+                rows.append(list(pc))
+                if math.isinf(b_):
+                    open_end = True
+                    break
+                # state at the piece end
+                out = np.zeros(10)
+                tmp_pieces = np.array([pc])
+                tmp_table = np.concatenate(tabs) if tabs else np.zeros((1, 2))
+                vehicle_state(tmp_pieces, tmp_table, y0, t + b_, out)
+                x, z, h = out[0], out[2], out[9]
+            if not open_end:
+                t = t + dur
+                u, k = u_t, k_t
+        self.pieces = np.ascontiguousarray(np.array(rows, dtype=np.float64))
+        self.table = (np.ascontiguousarray(np.concatenate(tabs)) if tabs
+                      else np.zeros((1, 2), dtype=np.float64))
+        self.y0 = float(y0)
+        self.t_end = t if not open_end else math.inf
+
+    def leg_at(self, t: float) -> int:
+        return int(self.pieces[find_piece(self.pieces, t), P_LEG])
+
+    def state(self, t: float) -> np.ndarray:
+        """(10,) x, y, z, vx, vy, vz, ax, ay, az, heading at time t (s)."""
+        out = np.zeros(10)
+        vehicle_state(self.pieces, self.table, self.y0, float(t), out)
+        return out
+
+    def curvature_at(self, t: float) -> float:
+        pc = self.pieces[find_piece(self.pieces, t)]
+        return float(pc[P_K0] + pc[P_DK] * (t - pc[P_T0]))
+
+    def speed_at(self, t: float) -> float:
+        pc = self.pieces[find_piece(self.pieces, t)]
+        return float(pc[P_U0] + pc[P_A] * (t - pc[P_T0]))

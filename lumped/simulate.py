@@ -1,0 +1,727 @@
+"""The time-domain run: initial state, RK4 blocks in numba, samples to sinks, convergence in the
+vehicle frame, leg switching, blow-up detection, checkpoint and restart.
+
+    from towline.scenario import build_system
+    from lumped.simulate import Simulation
+    sc = build_system({"preset": "fig5"})
+    sim = Simulation(sc.system)                  # default: turn entry until settled, then exit
+    res = sim.run()                              # SimResult
+    res.status.reason, res.legs[0].settle_time, res.legs[0].settled, res.legs[0].diff_percent
+    res.samples.t, res.samples.r, res.samples.tension   # lumped.stream.SampleBlock (all samples)
+
+Convergence (SI, dimensionless measure).  On a leg of constant speed and curvature, with ``W``
+one revolution ``2 pi / |Omega|`` in a turn (a time window on a straight leg, default
+``max(60 s, l / U, 2 pi sqrt(l / g))``), the measure at time ``t`` is
+
+    max over the samples in [t - W, t] of max over nodes |X_i(t') - X_i(t)|  /  l
+
+with ``X`` the node positions in the vehicle frame (lumped/stream.py), together with the
+peak-to-peak of the body radius and depth over the window (all relative to the cable length l).
+It is NaN until the leg has been steady for a full window.  A leg run "until converged" ends at
+the first block end where the measure is below ``tol``.
+
+Exact restart: times are ``t_origin + step * dt`` with an integer step; blocks end at multiples
+of a fixed block length in steps, and convergence is decided only there, so a run restarted from
+a checkpoint written at a block end continues bit for bit like the uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path as FsPath
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from steady.model import Body, Cable, Fluid, System, Tow
+from towline.errors import InputError, SolverError
+
+from . import kernel as K
+from .model import LumpedOptions, discretize
+from .path import P_T0, Leg, Path, default_legs
+from .stream import RunMeta, RunStatus, SampleBlock, SampleSink, concat_blocks
+from .steady_link import rigid_velocities, steady_solution, vehicle_frame_to_inertial
+
+CHECKPOINT_VERSION = 1
+BLOCK_STEPS_MAX = 20000
+HIST_PER_WINDOW = 200
+
+
+def _version() -> str:
+    try:
+        from towline import __version__
+        return str(__version__)
+    except Exception:  # pragma: no cover
+        return "unknown"
+
+
+# ----------------------------------------------------------------------------- results
+@dataclass
+class LegReport:
+    """What happened on one leg (SI; times in s, angles in rad).
+
+    t_start/t_end: leg start and end (nan if not reached / not ended).
+    converged: the leg met the tolerance; t_converged: when (the block end where it was seen).
+    settle_time: from the leg start to the first time after which the body stays within
+      tol * l of its settled position in the vehicle frame.
+    settled: body_radius (m, nan straight), body_depth (m, down), top_tension (N),
+      lag_angle (rad, nan straight), body_x, body_z (m, vehicle frame).
+    steady: the same quantities from the steady solver (elastic, Morison added mass, same EA);
+    diff_percent: 100 (lumped - steady) / |steady| for each."""
+
+    index: int
+    kind: str
+    t_start: float = math.nan
+    t_end: float = math.nan
+    open_ended: bool = False
+    converged: bool = False
+    t_converged: float = math.nan
+    settle_time: float = math.nan
+    settled: dict[str, float] | None = None
+    steady: dict[str, float] | None = None
+    diff_percent: dict[str, float] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        def j(x):
+            if isinstance(x, dict):
+                return {k: j(v) for k, v in x.items()}
+            if isinstance(x, float) and not math.isfinite(x):
+                return None
+            return x
+        return {k: j(v) for k, v in self.__dict__.items()}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "LegReport":
+        def u(x):
+            if isinstance(x, dict):
+                return {k: u(v) for k, v in x.items()}
+            return math.nan if x is None else x
+        out = cls(index=d["index"], kind=d["kind"])
+        for k, v in d.items():
+            if k in ("index", "kind"):
+                continue
+            setattr(out, k, v if k in ("open_ended", "converged") else
+                    (None if v is None and k in ("settled", "steady", "diff_percent") else u(v)))
+        return out
+
+
+@dataclass
+class SimResult:
+    """A finished (or stopped) run.
+
+    status: lumped.stream.RunStatus (reason 'finished', 'converged', 'blowup', 'interrupted',
+      'error'); meta: RunMeta; samples: every sample as one SampleBlock (None if keep_samples
+      was off); legs: LegReport per leg; t: final time (s); r, v: final node positions (m) and
+      velocities (m/s), (N+1, 3); tension: final segment tensions (N); dt: s; steps: RK4 steps
+      taken in this run; wall_seconds: of this run; compile_seconds: first-call jit time."""
+
+    status: RunStatus
+    meta: RunMeta
+    samples: SampleBlock | None
+    legs: list[LegReport]
+    t: float
+    r: np.ndarray
+    v: np.ndarray
+    tension: np.ndarray
+    dt: float
+    steps: int
+    wall_seconds: float
+    compile_seconds: float = 0.0
+
+    def summary(self) -> dict[str, Any]:
+        """A JSON-able summary (what `towline simulate --json` prints)."""
+        return {"status": self.status.reason, "message": self.status.message,
+                "t_end_s": self.t, "n_samples": self.status.n_samples, "dt_s": self.dt,
+                "steps": self.steps, "wall_seconds": self.wall_seconds,
+                "segments": self.meta.n_nodes - 1,
+                "legs": [lg.to_dict() for lg in self.legs]}
+
+
+# ----------------------------------------------------------------------------- helpers
+def top_tension_extrapolated(tension: np.ndarray) -> float:
+    """Tension at the vehicle (N) from segment tensions (N,): a segment's tension lives at its
+    midpoint, so the last one is half a segment short of the vehicle; linear extrapolation
+    1.5 T_{N-1} - 0.5 T_{N-2} is second order in L0, like the model."""
+    if len(tension) < 2:
+        return float(tension[-1])
+    return float(1.5 * tension[-1] - 0.5 * tension[-2])
+
+
+def _wrap(a):
+    return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def _system_from_dict(d: dict[str, Any]) -> System:
+    def fix(x):
+        return {k: (math.inf if v == "inf" else (-math.inf if v == "-inf" else v))
+                for k, v in x.items()}
+    return System(fluid=Fluid(**fix(d["fluid"])), cable=Cable(**fix(d["cable"])),
+                  body=Body(**fix(d["body"])), tow=Tow(**fix(d["tow"])), name=d.get("name", ""))
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, float) and math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    if isinstance(x, float) and math.isnan(x):
+        return None
+    if isinstance(x, np.generic):
+        return x.item()
+    return x
+
+
+class _Hist:
+    """Vehicle-frame history of the current leg for the convergence measure."""
+
+    def __init__(self):
+        self.t: list[float] = []
+        self.X: list[np.ndarray] = []
+        self.br: list[float] = []
+        self.bd: list[float] = []
+        self.body: list[np.ndarray] = []  # full leg: (t, X_body)
+        self.body_t: list[float] = []
+        self.measure = math.nan
+
+    def to_arrays(self, n) -> dict[str, np.ndarray]:
+        return {"h_t": np.array(self.t, float),
+                "h_X": np.array(self.X, float).reshape(-1, n, 3),
+                "h_br": np.array(self.br, float), "h_bd": np.array(self.bd, float),
+                "h_body": np.array(self.body, float).reshape(-1, 3),
+                "h_body_t": np.array(self.body_t, float),
+                "h_measure": np.array([self.measure])}
+
+    @classmethod
+    def from_arrays(cls, z) -> "_Hist":
+        h = cls()
+        h.t = [float(x) for x in z["h_t"]]
+        h.X = [x.copy() for x in z["h_X"]]
+        h.br = [float(x) for x in z["h_br"]]
+        h.bd = [float(x) for x in z["h_bd"]]
+        h.body = [x.copy() for x in z["h_body"]]
+        h.body_t = [float(x) for x in z["h_body_t"]]
+        h.measure = float(z["h_measure"][0])
+        return h
+
+
+# ----------------------------------------------------------------------------- the run
+class Simulation:
+    """A lumped-mass run of ``system`` along ``legs`` (default: lumped.path.default_legs).
+
+    start: 'straight' (the vehicle is on a straight course before the first leg) or 'turn'
+      (already on the tow's turn: system.tow's radius and direction).
+    options: LumpedOptions.  compare: compute the steady solver's solutions for the legs that
+      run until converged (for the summary and the overlay).
+    scenario / scenario_name / scenario_text: for RunMeta (defaults: system.to_dict()).
+    """
+
+    def __init__(self, system: System, legs: Sequence[Leg] | None = None,
+                 options: LumpedOptions | None = None, *, start: str = "straight",
+                 speed0: float | None = None, compare: bool = True,
+                 scenario: dict[str, Any] | None = None, scenario_name: str | None = None,
+                 scenario_text: str | None = None, _restart: dict[str, Any] | None = None):
+        self.system = system
+        self.options = options or LumpedOptions()
+        if start not in ("straight", "turn"):
+            raise InputError("path.start", start, "'straight' or 'turn'")
+        self.start = start
+        self.scenario = scenario if scenario is not None else system.to_dict()
+        self.scenario_name = scenario_name
+        self.scenario_text = scenario_text
+        self.compare = compare
+        tow = system.tow
+        if _restart is not None:
+            self.path = Path.from_dict(_restart["path"])
+        else:
+            legs = list(legs) if legs is not None else default_legs(tow)
+            k0 = 0.0
+            if start == "turn":
+                if tow.straight:
+                    raise InputError("path.start", start,
+                                     "'straight' (the scenario's tow has no turn radius)")
+                k0 = (1.0 if tow.turn == "port" else -1.0) / tow.turn_radius
+            u0 = tow.speed if speed0 is None else float(speed0)
+            self.path = Path(legs=legs, speed0=u0, curvature0=k0)
+        speeds = [self.path.speed0] + [lg.speed for lg in self.path.legs if lg.speed is not None]
+        umax = max(speeds) + abs(tow.current)
+        self.disc = discretize(system, self.options, max_speed=3.0 * umax + 1e-9)
+        o = self.options
+        if _restart is not None:
+            self.dt = float(_restart["dt"])
+            self.k_out = int(_restart["k_out"])
+            self.block_steps = int(_restart["block_steps"])
+        else:
+            if o.dt is None:
+                # make the output interval a whole number of steps
+                self.k_out = max(1, math.ceil(o.output_interval / self.disc.dt - 1e-9))
+                self.dt = o.output_interval / self.k_out
+            else:
+                self.dt = float(o.dt)
+                self.k_out = max(1, round(o.output_interval / self.dt))
+            wmin = min(self._window(i) for i in range(len(self.path.legs)))
+            nb = min(BLOCK_STEPS_MAX, max(1, int(wmin / 20.0 / self.dt)))
+            self.block_steps = self.k_out * max(1, nb // self.k_out)
+        self.n = self.disc.n_segments + 1
+        self.length = system.cable.length
+        self._steady: dict[int, Any] = {}
+        self._steady_initial = None
+        if compare or (o.initial == "steady" and _restart is None):
+            self._solve_steady(need_initial=(o.initial == "steady" and _restart is None))
+        if _restart is not None:
+            self.r = np.ascontiguousarray(_restart["r"])
+            self.v = np.ascontiguousarray(_restart["v"])
+            self.step = int(_restart["step"])
+            self.t_origin = float(_restart["t_origin"])
+            self.legs = [LegReport.from_dict(d) for d in _restart["legs"]]
+            self.hist = _Hist.from_arrays(_restart)
+            self.cur_leg = int(_restart["cur_leg"])
+            self._sampled0 = True
+        else:
+            self.t_origin = self.path.t_start
+            self.step = 0
+            self.r, self.v = self._initial_state()
+            self.legs = [LegReport(index=i, kind=lg.kind, open_ended=lg.open_ended)
+                         for i, lg in enumerate(self.path.legs)]
+            self.legs[0].t_start = self.t_origin
+            self.hist = _Hist()
+            self.cur_leg = 0
+            self._sampled0 = False
+        for i, lg in self._steady.items():
+            if lg is not None:
+                self.legs[i].steady = self._steady_dict(lg, self.path.legs[i].kind)
+
+    # -- set-up
+    def _leg_motion(self, i: int) -> tuple[float, float]:
+        """(speed, curvature) of leg i once its ramps are done."""
+        u = self.path.speed0
+        for lg in self.path.legs[: i + 1]:
+            if lg.speed is not None:
+                u = lg.speed
+        return u, self.path.legs[i].curvature
+
+    def _window(self, i: int) -> float:
+        u, k = self._leg_motion(i)
+        if k != 0.0 and u > 0.0:
+            return 2.0 * math.pi / (u * abs(k))
+        if self.options.window is not None:
+            return float(self.options.window)
+        l_ = self.system.cable.length
+        w = max(60.0, 2.0 * math.pi * math.sqrt(l_ / self.system.fluid.g))
+        if u > 0.0:
+            w = max(w, l_ / u)
+        return w
+
+    def _current_along(self) -> float:
+        if self.options.current is None:
+            return float(self.system.tow.current)
+        return 0.0
+
+    def _solve_steady(self, need_initial: bool):
+        ea = self.disc.EA
+        if need_initial:
+            sol, res = steady_solution(self.system, ea, speed=self.path.speed0,
+                                       curvature=self.path.curvature0,
+                                       current=self._current_along()
+                                       if self.path.curvature0 == 0.0 else 0.0)
+            if sol is None:
+                raise SolverError("no steady solution for the initial motion ("
+                                  + res.message + "); use lumped.initial = 'hanging'")
+            self._steady_initial = sol
+        if self.compare:
+            for i, lg in enumerate(self.path.legs):
+                if not lg.open_ended:
+                    continue
+                u, k = self._leg_motion(i)
+                try:
+                    sol, _ = steady_solution(self.system, ea, speed=u, curvature=k,
+                                             current=self._current_along() if k == 0.0 else 0.0)
+                except (InputError, SolverError):
+                    sol = None
+                self._steady[i] = sol
+
+    @staticmethod
+    def _steady_dict(sol, kind: str) -> dict[str, float]:
+        turn = kind == "turn"
+        return {"body_radius": float(sol.R0) if turn else math.nan,
+                "body_depth": float(sol.depth), "top_tension": float(sol.T_vehicle),
+                "lag_angle": float(sol.lag) if turn else math.nan,
+                "body_x": float(sol.body_offset["x"]), "body_z": float(sol.body_offset["z"])}
+
+    def _initial_state(self) -> tuple[np.ndarray, np.ndarray]:
+        n, L0 = self.n, self.disc.L0
+        t0 = self.t_origin
+        vs = self.path.state(t0)
+        s = np.arange(n) * L0
+        s[-1] = self.length
+        if self.options.initial == "steady":
+            xyz = self._steady_initial.shape_in_vehicle_frame(s)
+            r = vehicle_frame_to_inertial(xyz, vs)
+        else:
+            fl = self.system.fluid
+            wb = self.system.body.wet_weight(fl)
+            w = self.disc.w
+            # segment j carries w_B + w L0 (j + 1/2) in static equilibrium (lumped exactly)
+            tj = np.maximum(wb + w * L0 * (np.arange(n - 1) + 0.5), 0.0)
+            lj = L0 * (1.0 + tj / self.disc.EA)
+            z = np.concatenate([[0.0], np.cumsum(lj[::-1])])[::-1]  # height below vehicle
+            r = np.zeros((n, 3))
+            r[:, :] = vs[0:3]
+            r[:, 1] -= z
+        r[-1] = vs[0:3]
+        v = rigid_velocities(r, self.path, t0)
+        return np.ascontiguousarray(r), np.ascontiguousarray(v)
+
+    def meta(self) -> RunMeta:
+        overlay = None
+        for i, sol in self._steady.items():
+            if sol is not None and self.path.legs[i].kind == "turn":
+                overlay = np.asarray(sol.shape_in_vehicle_frame(), dtype=float)
+                break
+        d = self.disc
+        solver = {"stepper": "RK4 (fixed step, numba)", "dt": self.dt,
+                  "dt_auto_limits": d.dt_limits, "dt_safety": self.options.dt_safety,
+                  "output_interval": self.dt * self.k_out, "steps_per_sample": self.k_out,
+                  "block_steps": self.block_steps, "tol": self.options.tol,
+                  "windows": [self._window(i) for i in range(len(self.path.legs))],
+                  "max_time": self.options.max_time,
+                  "stretch_limit": self.options.stretch_limit,
+                  "initial": self.options.initial, "start": self.start}
+        mo = d.model_options()
+        mo["damping_ratio"] = self.options.damping_ratio
+        return RunMeta(scenario=_jsonable(self.scenario), model_options=_jsonable(mo),
+                       solver=_jsonable(solver), version=_version(), n_nodes=self.n,
+                       scenario_text=self.scenario_text, scenario_name=self.scenario_name,
+                       steady_overlay=overlay,
+                       legs=[dict(lg.to_dict(), t_start=_jsonable(self.path.leg_starts[i]))
+                             for i, lg in enumerate(self.path.legs)])
+
+    # -- samples
+    def _make_block(self, steps, rr, vv, tt) -> SampleBlock:
+        k = len(steps)
+        t = self.t_origin + steps.astype(np.float64) * self.dt
+        vp = np.zeros((k, 3))
+        vvel = np.zeros((k, 3))
+        head = np.zeros(k)
+        br = np.full(k, np.nan)
+        lag = np.full(k, np.nan)
+        leg = np.zeros(k, dtype=np.int64)
+        for i in range(k):
+            vs = self.path.state(t[i])
+            vp[i] = vs[0:3]
+            vvel[i] = vs[3:6]
+            head[i] = vs[9]
+            leg[i] = self.path.leg_at(t[i])
+            kap = self.path.curvature_at(t[i])
+            if kap != 0.0:
+                h = vs[9]
+                c = vs[0:3] + np.array([-math.sin(h), 0.0, -math.cos(h)]) / kap
+                db = rr[i, 0] - c
+                br[i] = math.hypot(db[0], db[2])
+                # the paper's theta(l): angle about the centre from the body to the vehicle,
+                # summed node to node along the cable (so it may exceed pi)
+                dn = rr[i, :, :] - c[None, :]
+                th = np.arctan2(-dn[:, 2], dn[:, 0])
+                lag[i] = math.copysign(1.0, kap) * float(np.sum(_wrap(np.diff(th))))
+        depth = vp[:, 1] - rr[:, 0, 1]
+        return SampleBlock(t=t, r=rr.copy(), v=vv.copy(), tension=tt.copy(), vehicle_pos=vp,
+                           vehicle_vel=vvel, vehicle_heading=head, body_radius=br,
+                           body_depth=depth, top_tension=tt[:, -1].copy(), lag_angle=lag,
+                           convergence=np.full(k, np.nan), leg=leg)
+
+    def _vehicle_frame(self, r, vp, h):
+        d = r - vp[None, :]
+        c, s = math.cos(h), math.sin(h)
+        X = np.empty_like(d)
+        X[:, 0] = d[:, 0] * c - d[:, 2] * s
+        X[:, 1] = d[:, 1]
+        X[:, 2] = d[:, 0] * s + d[:, 2] * c
+        return X
+
+    def _hist_every(self, li: int) -> int:
+        w = self._window(li)
+        return max(1, int(round(w / HIST_PER_WINDOW / (self.dt * self.k_out))))
+
+    def _steady_start(self, li: int) -> float:
+        """Start of leg li's last (constant) piece."""
+        rows = self.path.pieces[self.path.pieces[:, 9] == li]
+        return float(rows[-1, P_T0]) if len(rows) else math.nan
+
+    def _update(self, blk: SampleBlock, steps: np.ndarray):
+        """History and convergence measure, per sample."""
+        L = self.length
+        for i in range(len(blk)):
+            li = int(blk.leg[i])
+            if li != self.cur_leg:
+                self._leg_changed(li, float(blk.t[i]))
+            he = self.k_out * self._hist_every(li)
+            if steps[i] % he == 0:
+                h = self.hist
+                X = self._vehicle_frame(blk.r[i], blk.vehicle_pos[i], blk.vehicle_heading[i])
+                t = float(blk.t[i])
+                h.t.append(t)
+                h.X.append(X)
+                h.br.append(float(blk.body_radius[i]))
+                h.bd.append(float(blk.body_depth[i]))
+                h.body.append(X[0].copy())
+                h.body_t.append(t)
+                W = self._window(li)
+                while h.t and h.t[0] < t - W - 1e-9 * W:
+                    h.t.pop(0)
+                    h.X.pop(0)
+                    h.br.pop(0)
+                    h.bd.pop(0)
+                t_ss = self._steady_start(li)
+                if t - t_ss >= W * (1 - 1e-9) and h.t[0] >= t_ss - 1e-9 * W:
+                    Xs = np.asarray(h.X)
+                    disp = float(np.max(np.linalg.norm(Xs - X[None], axis=2)))
+                    br = np.asarray(h.br)
+                    pbr = float(np.ptp(br)) if np.all(np.isfinite(br)) else 0.0
+                    pbd = float(np.ptp(np.asarray(h.bd)))
+                    h.measure = max(disp, pbr, pbd) / L
+                else:
+                    h.measure = math.nan
+            blk.convergence[i] = self.hist.measure
+
+    def _leg_changed(self, li: int, t: float):
+        self.legs[self.cur_leg].t_end = self.path.leg_starts[li] if li < len(
+            self.path.leg_starts) else t
+        self.cur_leg = li
+        self.legs[li].t_start = self.path.leg_starts[li]
+        self.hist = _Hist()
+
+    def _settle(self, lr: LegReport, last: SampleBlock):
+        """Fill the settled state and settle time of the current leg."""
+        h = self.hist
+        tol = self.options.tol * self.length
+        bt = np.asarray(h.body_t)
+        bx = np.asarray(h.body).reshape(-1, 3)
+        fin = bx[-1]
+        dev = np.linalg.norm(bx - fin[None], axis=1)
+        bad = np.nonzero(dev >= tol)[0]
+        t_set = bt[bad[-1] + 1] if len(bad) and bad[-1] + 1 < len(bt) else (
+            bt[0] if not len(bad) else bt[-1])
+        lr.settle_time = float(t_set - lr.t_start)
+        X = self._vehicle_frame(last.r[-1], last.vehicle_pos[-1], last.vehicle_heading[-1])
+        lr.settled = {"body_radius": float(last.body_radius[-1]),
+                      "body_depth": float(last.body_depth[-1]),
+                      "top_tension": float(top_tension_extrapolated(last.tension[-1])),
+                      "lag_angle": float(last.lag_angle[-1]),
+                      "body_x": float(X[0, 0]), "body_z": float(X[0, 2])}
+        if lr.steady is not None:
+            lr.diff_percent = {}
+            for k, sv in lr.steady.items():
+                lv = lr.settled.get(k, math.nan)
+                lr.diff_percent[k] = (100.0 * (lv - sv) / abs(sv)
+                                      if math.isfinite(sv) and sv != 0.0 else math.nan)
+
+    # -- checkpoint
+    def save_checkpoint(self, file: str | FsPath) -> None:
+        """Everything needed to continue this run exactly (.npz)."""
+        info = {"version": CHECKPOINT_VERSION, "system": self.system.to_dict(),
+                "scenario": _jsonable(self.scenario), "scenario_name": self.scenario_name,
+                "options": self.options.to_dict(), "path": self.path.to_dict(),
+                "legs": [lg.to_dict() for lg in self.legs], "start": self.start}
+        arrays = self.hist.to_arrays(self.n)
+        np.savez(file, info=np.array(json.dumps(_jsonable(info))), r=self.r, v=self.v,
+                 step=np.array(self.step), t_origin=np.array(self.t_origin),
+                 dt=np.array(self.dt), k_out=np.array(self.k_out),
+                 block_steps=np.array(self.block_steps), cur_leg=np.array(self.cur_leg),
+                 **arrays)
+
+    @classmethod
+    def from_checkpoint(cls, file: str | FsPath, *, compare: bool = True,
+                        **option_overrides) -> "Simulation":
+        """Continue a saved run.  option_overrides may change max_time (and tol, output
+        settings other than the step); the physics and dt come from the checkpoint."""
+        try:
+            z = np.load(file, allow_pickle=False)
+        except (OSError, ValueError) as e:
+            raise InputError("--restart", str(file), f"a checkpoint .npz file ({e})") from None
+        try:
+            info = json.loads(str(z["info"]))
+            if info.get("version") != CHECKPOINT_VERSION:
+                raise KeyError("version")
+            data = {k: z[k] for k in z.files}
+        except KeyError as e:
+            raise InputError("--restart", str(file), f"a towline checkpoint (missing {e})") \
+                from None
+        system = _system_from_dict(info["system"])
+        od = dict(info["options"])
+        od["current"] = tuple(od["current"]) if od["current"] is not None else None
+        od.update({k: v for k, v in option_overrides.items() if v is not None})
+        opts = LumpedOptions(**od)
+        rs = {"path": info["path"], "legs": info["legs"], "dt": data["dt"],
+              "k_out": data["k_out"], "block_steps": data["block_steps"], "r": data["r"],
+              "v": data["v"], "step": data["step"], "t_origin": data["t_origin"],
+              "cur_leg": data["cur_leg"]}
+        rs.update({k: data[k] for k in data if k.startswith("h_")})
+        return cls(system, options=opts, start=info.get("start", "straight"), compare=compare,
+                   scenario=info["scenario"], scenario_name=info.get("scenario_name"),
+                   _restart=rs)
+
+    # -- run
+    def run(self, sinks: Sequence[SampleSink] = (), *,
+            progress: Callable[[dict[str, Any]], None] | None = None,
+            checkpoint: str | FsPath | None = None, keep_samples: bool = True,
+            raise_on_blowup: bool = False) -> SimResult:
+        """Integrate until the last leg converges or ends, or max_time.  Every sink is opened
+        once and closed exactly once (also on blow-up, error and KeyboardInterrupt)."""
+        meta = self.meta()
+        blocks: list[SampleBlock] = []
+        n_samples = 0
+        opened: list[SampleSink] = []
+        status = RunStatus(reason="error", message="not started")
+        wall0 = time.perf_counter()
+        steps0 = self.step
+        compile_s = 0.0
+        o = self.options
+        nseg = self.n - 1
+        cap = self.block_steps // self.k_out + 2
+        out_r = np.zeros((cap, self.n, 3))
+        out_v = np.zeros((cap, self.n, 3))
+        out_t = np.zeros((cap, nseg))
+        out_s = np.zeros(cap, dtype=np.int64)
+        ten = np.zeros(nseg)
+
+        def emit(blk):
+            nonlocal n_samples
+            for s in opened:
+                s.write(blk)
+            if keep_samples:
+                blocks.append(blk)
+            n_samples += len(blk)
+
+        try:
+            for s in sinks:
+                s.open(meta)
+                opened.append(s)
+            c0 = time.perf_counter()
+            K.tensions(self.r, self.v, self.disc.prm, ten)  # compiles (or loads the cache)
+            if not self._sampled0:
+                steps = np.array([self.step], dtype=np.int64)
+                blk = self._make_block(steps, self.r[None], self.v[None], ten[None])
+                self._update(blk, steps)
+                emit(blk)
+                self._sampled0 = True
+            first = True
+            reason, message = "finished", ""
+            try:
+                while True:
+                    t_now = self.t_origin + self.step * self.dt
+                    t_stop = min(o.max_time, self.path.t_end)
+                    n_left = int(math.floor((t_stop - self.t_origin) / self.dt + 1e-9)) - self.step
+                    if n_left <= 0:
+                        if math.isinf(self.path.t_end) or self.path.t_end > o.max_time:
+                            message = (f"reached max_time = {o.max_time:g} s before the leg "
+                                       f"{self.cur_leg} converged")
+                        break
+                    nsteps = min(self.block_steps - self.step % self.block_steps, n_left)
+                    code, done, ns = K.run_block(self.r, self.v, self.t_origin, self.step,
+                                                 nsteps, self.dt, self.k_out, self.disc.prm,
+                                                 self.path.pieces, self.path.table, self.path.y0,
+                                                 out_r, out_v, out_t, out_s)
+                    if first:
+                        compile_s = time.perf_counter() - c0
+                        first = False
+                    self.step += done
+                    if ns:
+                        steps = out_s[:ns].copy()
+                        blk = self._make_block(steps, out_r[:ns], out_v[:ns], out_t[:ns])
+                        self._update(blk, steps)
+                        emit(blk)
+                        self._last = blk
+                    if code != K.OK:
+                        reason = "blowup"
+                        message = self._blowup_message(code)
+                        break
+                    t_now = self.t_origin + self.step * self.dt
+                    if self.step % self.block_steps == 0:
+                        m = self.hist.measure
+                        lg = self.path.legs[self.cur_leg]
+                        lr = self.legs[self.cur_leg]
+                        if (lg.open_ended and self.cur_leg not in self.path.leg_ends
+                                and math.isfinite(m) and m < o.tol):
+                            lr.converged = True
+                            lr.t_converged = t_now
+                            self._settle(lr, self._last)
+                            self.path = self.path.with_leg_end(self.cur_leg, t_now)
+                            if self.cur_leg == len(self.path.legs) - 1:
+                                lr.t_end = t_now
+                                reason = "converged"
+                                message = (f"leg {self.cur_leg} ({lg.kind}) converged at "
+                                           f"t = {t_now:.6g} s")
+                                break
+                    if progress is not None:
+                        progress({"t": t_now, "measure": self.hist.measure, "tol": o.tol,
+                                  "leg": self.cur_leg, "n_legs": len(self.path.legs),
+                                  "leg_start": self.legs[self.cur_leg].t_start,
+                                  "window": self._window(self.cur_leg),
+                                  "max_time": o.max_time})
+            except KeyboardInterrupt:
+                reason = "interrupted"
+                message = f"interrupted at t = {self.t_origin + self.step * self.dt:.6g} s"
+            t_end = self.t_origin + self.step * self.dt
+            if reason == "finished" and not message and not math.isinf(self.path.t_end):
+                self.legs[self.cur_leg].t_end = t_end
+            status = RunStatus(reason=reason, message=message, t_end=t_end,
+                               n_samples=n_samples)
+            if checkpoint is not None:
+                self.save_checkpoint(checkpoint)
+        except BaseException as e:
+            if status.reason == "error":
+                status = RunStatus(reason="error", message=f"{type(e).__name__}: {e}",
+                                   t_end=self.t_origin + self.step * self.dt,
+                                   n_samples=n_samples)
+            raise
+        finally:
+            errs = []
+            for s in opened:
+                try:
+                    s.close(status)
+                except Exception as e:  # pragma: no cover - a sink's own failure
+                    errs.append(e)
+            if errs and status.reason != "error":
+                raise errs[0]
+        K.tensions(self.r, self.v, self.disc.prm, ten)
+        res = SimResult(status=status, meta=meta,
+                        samples=concat_blocks(blocks) if (keep_samples and blocks) else None,
+                        legs=self.legs, t=status.t_end, r=self.r.copy(), v=self.v.copy(),
+                        tension=ten.copy(), dt=self.dt, steps=self.step - steps0,
+                        wall_seconds=time.perf_counter() - wall0, compile_seconds=compile_s)
+        if status.reason == "blowup" and raise_on_blowup:
+            raise SolverError(status.message)
+        return res
+
+    def _blowup_message(self, code: int) -> str:
+        t = self.t_origin + self.step * self.dt
+        d = self.disc
+        lim = min(d.dt_limits.values())
+        what = ("the state became non-finite (NaN/inf)" if code == K.BLOWUP_NAN else
+                f"a segment stretched more than {self.options.stretch_limit:.3g}")
+        if self.dt > lim:
+            cause = (f"dt = {self.dt:.4g} s is above the stability limit {lim:.4g} s for "
+                     f"EA = {d.EA:.4g} N on segments of {d.L0:.4g} m (use --dt below it, "
+                     "or leave --dt out for the automatic step)")
+        else:
+            cause = ("a slack cable snapping taut or a path too violent for the cable "
+                     f"(dt = {self.dt:.4g} s is within the stability limit {lim:.4g} s); try "
+                     "a finite turn transition, more segments or a smaller --dt")
+        return (f"blow-up at t = {t:.6g} s: {what}; likely cause: {cause}. "
+                "Samples up to that time are kept.")
+
+
+def simulate(system: System, legs: Sequence[Leg] | None = None,
+             options: LumpedOptions | None = None, *, sinks: Sequence[SampleSink] = (),
+             progress=None, checkpoint=None, **kw) -> SimResult:
+    """One call: Simulation(system, legs, options, **kw).run(sinks, ...)."""
+    return Simulation(system, legs, options, **kw).run(sinks, progress=progress,
+                                                       checkpoint=checkpoint)
+
+
+__all__ = ["Simulation", "SimResult", "LegReport", "simulate", "LumpedOptions", "Leg", "Path",
+           "field", "replace"]
