@@ -311,13 +311,14 @@ def _drive(backend, source: Iterator[list[dict[str, Any]]], record) -> None:
 def run_study(study: Study, out: str | Path, *, client=None, scheduler: str | None = None,
               workers: int | None = None, batch_size: int | None = None,
               limit: int | None = None,
-              restart: bool = False, progress: bool = True) -> StudyRun:
+              restart: bool = False, progress: bool = True, on_row=None) -> StudyRun:
     """Run the study's missing cases and, once all are done, return the table.
 
     client: a dask.distributed Client to use; scheduler: an address to connect to (else a local
     process pool of ``workers`` processes, default all cores).  batch_size: cases per task
     (default: 1 for transients, up to 32 for the cheap kinds).  limit: run at most this many
-    new cases, then stop (the journal keeps them; run again to go on).  The table does not
+    new cases, then stop (the journal keeps them; run again to go on).  on_row: called with
+    each new row as it is journaled (monitoring, benchmarks).  The table does not
     depend on the backend, the number of workers, the batch size or interruptions."""
     if batch_size is not None and batch_size < 1:
         raise InputError("--batch", batch_size, "a whole number >= 1")
@@ -353,6 +354,8 @@ def run_study(study: Study, out: str | Path, *, client=None, scheduler: str | No
             nonlocal n_new, n_failed
             for row in rows:
                 journal.add(row)
+                if on_row is not None:
+                    on_row(row)
                 n_new += 1
                 n_failed += not row["success"]
             bar.update(len(rows))
