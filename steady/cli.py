@@ -201,9 +201,10 @@ def run_steady(args) -> int:
     sc = scenario_from_args(args)
     options = _options(args, sc.sections)
     _check_json_target(args.json)
-    from steady.solver import solve
+    import steady.solver as S
 
-    res = solve(sc.system, options)
+    S.setup(sc.system, options)  # option/system compatibility (e.g. --elastic needs cable.EA)
+    res = S.solve(sc.system, options)
     if args.json:
         d = res.to_dict()
         d["scenario"] = {"source": sc.source_name}
@@ -233,6 +234,9 @@ def run_sweep(args) -> int:
     sec, fld, kind = resolve_param(args.param)
     values = parse_values(args.values, kind)
     options = _options(args, sc.sections)
+    from steady.solver import setup
+
+    setup(sc.system, options)
     _check_json_target(args.json)
     if args.out:
         from pathlib import Path

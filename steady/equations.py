@@ -104,6 +104,8 @@ def rhs(s, y, p, dy):
     R = y[3]
     sphi = math.sin(phi)
     cphi = math.cos(phi)
+    if abs(cphi) < 1e-13:  # phi = 90 deg to round-off (vacuum: planar, exactly 0)
+        cphi = 0.0
     spsi = math.sin(psi)
     cpsi = math.cos(psi)
     m = p[P_M]
@@ -190,7 +192,10 @@ def _singular(y, straight):
         return SLACK
     if abs(math.sin(y[1])) < SIN_PHI_MIN:
         return PHI_ZERO
-    if (not straight) and y[3] <= 0.0:
+    # R -> 0 is singular through the 1/R terms, which all carry cos(phi): in the planar limit
+    # (vacuum, phi = 90 deg exactly) the equations stay regular and R may change sign (the
+    # cable passes through the axis, as Kolodner's higher whirling modes do)
+    if (not straight) and y[3] <= 0.0 and abs(math.cos(y[1])) > 1e-12:
         return AXIS
     return OK
 

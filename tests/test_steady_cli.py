@@ -1,0 +1,120 @@
+"""`towline steady` and `towline steady sweep` through towline.cli.main (only the steady room
+loaded, so the test does not depend on other rooms' command lines)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+import towline.cli as C
+
+
+@pytest.fixture
+def run(monkeypatch, capsys):
+    monkeypatch.setattr(C, "ROOMS", ("steady.cli",))
+
+    def _run(*argv):
+        rc = C.main(list(argv))
+        out, err = capsys.readouterr()
+        return rc, out, err
+    return _run
+
+
+@pytest.fixture
+def no_compute(monkeypatch):
+    import steady.solver as S
+
+    def boom(*a, **k):
+        raise AssertionError("solve() was called on bad input")
+    monkeypatch.setattr(S, "solve", boom)
+
+
+def test_default_is_fig5_table(run):
+    rc, out, err = run("steady")
+    assert rc == 0
+    assert "fig5" in out and "1 steady solution" in out and "R0 m" in out
+
+
+def test_json_to_stdout_is_si_and_complete(run):
+    rc, out, err = run("steady", "--json", "--points", "11", "--added-mass", "morison")
+    assert rc == 0
+    d = json.loads(out)
+    assert d["n_solutions"] == 1 and d["options"]["added_mass"] == "morison"
+    s = d["solutions"][0]
+    for k in ("R0", "depth", "T_body", "T_vehicle", "force_on_vehicle", "phi_vehicle",
+              "psi_vehicle", "lag", "residual", "nfev", "profile"):
+        assert k in s
+    assert set(s["force_on_vehicle"]) == {"inward", "aft", "down", "starboard"}
+    assert len(s["profile"]["s"]) == 11 and set(s["profile"]) >= {"T", "phi", "psi", "R",
+                                                                  "theta", "Y", "x", "y", "z"}
+
+
+def test_units_flags_and_elastic(run, tmp_path):
+    f = tmp_path / "r.json"
+    rc, out, err = run("steady", "--speed", "8kn", "--radius", "1500ft", "--elastic", "--set",
+                       "cable.EA=5e6", "--json", str(f), "--profile")
+    assert rc == 0 and "elastic" in out and "profile of solution 1" in out
+    d = json.loads(f.read_text())
+    assert d["options"]["elastic"] is True
+    assert d["system"]["tow"]["speed"] == pytest.approx(8 * 1852 / 3600, rel=1e-15)
+
+
+def test_toml_scenario_and_straight_tow(run, tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text('preset = "fig8-left"\n[tow]\nturn_radius = "inf"\nspeed = "4kn"\n'
+                 'current = "0.5kn"\n[steady]\npoints = 21\n')
+    rc, out, err = run("steady", "--scenario", str(f))
+    assert rc == 0 and "straight tow" in out
+
+
+def test_sweep_writes_table_and_figures(run, tmp_path):
+    rc, out, err = run("steady", "sweep", "--param", "speed", "--values", "4kn:8kn:3",
+                       "--out", str(tmp_path), "--json", str(tmp_path / "sw.json"))
+    assert rc == 0
+    for name in ("side.png", "plan.png", "summary.png"):
+        assert (tmp_path / name).stat().st_size > 1000
+    d = json.loads((tmp_path / "sw.json").read_text())
+    assert len(d["rows"]) == 3 and len(d["branches"]) == 1
+    assert "1 branch" in out
+
+
+BAD = [
+    (["--length=-5m"], "cable.length"),
+    (["--length", "0"], "cable.length"),
+    (["--set", "cable.diameter=nan"], "cable.diameter"),
+    (["--set", "cable.diameter=-1in"], "cable.diameter"),
+    (["--set", "body.weight=-250lbf"], "body.weight"),
+    (["--set", "body.diameter=inf"], "body.diameter"),
+    (["--speed=-3kn"], "tow.speed"),
+    (["--speed", "0"], "tow.speed"),
+    (["--speed", "6lbf"], "tow.speed"),
+    (["--speed", "inf"], "tow.speed"),
+    (["--radius=-1000ft"], "tow.turn_radius"),
+    (["--radius", "0"], "tow.turn_radius"),
+    (["--preset", "fig99"], "preset"),
+    (["--set", "tow.colour=red"], "tow.colour"),
+    (["--set", "steady.bogus=1"], "steady.bogus"),
+    (["--points", "many"], "--points"),
+    (["--added-mass", "huge"], "--added-mass"),
+    (["--elastic"], "cable.EA"),
+]
+
+
+@pytest.mark.parametrize("args,field", BAD)
+def test_bad_input_one_line_exit_2_nothing_computed(run, no_compute, args, field):
+    rc, out, err = run("steady", *args)
+    assert rc == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and field in lines[0] and "expected" in lines[0]
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("args,field", [(["--param", "colour"], "--param"),
+                                        (["--values", "1:2:x"], "--values"),
+                                        (["--values", "6lbf:8kn:3"], "--values")])
+def test_bad_sweep_input(run, no_compute, args, field):
+    base = {"--param": "speed", "--values": "4kn:8kn:3"}
+    base[args[0]] = args[1]
+    rc, out, err = run("steady", "sweep", *[x for kv in base.items() for x in kv])
+    assert rc == 2 and len(err.strip().splitlines()) == 1 and field in err
