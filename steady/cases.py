@@ -64,8 +64,30 @@ _AERIAL: dict[str, Any] = {
     "tow": {"speed": "60m/s", "turn_radius": "600m", "turn": "port"},
 }
 
+# A published case (issue 8): WHOI Cable, Gobat, Grosenbaugh & Triantafyllou, WHOI-97-15 (1997),
+# App. E "Towed Vehicle Example", steady straight tow: ship 2.57 m/s into a 0.5 m/s current
+# (3.07 m/s relative).  Constant-coefficient drag (normal Cd 1.5 on d, tangential 0.01 on the
+# perimeter pi d); the viscosity does not enter (constant laws).  Sled: Cd 0.77 on the frontal
+# area of a 0.736 m sphere, added mass 106.99 kg (half the displaced volume of that sphere).
+# WHOI Cable: depth 331.25 m, layback 928.2 m, tension 12101 N at the ship, 6871 N at the sled.
+_WHOI: dict[str, Any] = {
+    "name": "whoi-towed",
+    "description": "WHOI Cable towed-vehicle example (WHOI-97-15 App. E): 1000 m cable, "
+                   "1135 kg sled, 2.57 m/s into a 0.5 m/s current, sea water",
+    "fluid": {"preset": "custom", "density": "1025kg/m^3", "viscosity": "1.08e-3Pa*s",
+              "g": "9.81m/s^2", "name": "sea water (WHOI Cable example)"},
+    "cable": {"length": "1000m", "diameter": "0.0173m", "mass_per_length": "1.12kg/m",
+              "wet_weight_per_length": "8.89N/m", "normal_added_mass_per_length": "0.24kg/m",
+              "normal_drag": "constant", "cd_normal": 1.5, "tangential_drag": "perimeter",
+              "ct": 0.01, "EA": "1.2717e7N"},
+    "body": {"shape": "general", "name": "sled", "mass": "1135kg", "buoyancy": "4448N",
+             "drag_coefficient": 0.77, "reference_area": 0.4254470435197441,  # pi 0.736^2 / 4 m^2
+             "added_mass": "106.99kg"},
+    "tow": {"speed": "2.57m/s", "current": "0.5m/s"},
+}
+
 PRESETS: dict[str, dict[str, Any]] = {p["name"]: p for p in (_FIG5, _FIG8_LEFT, _FIG8_RIGHT,
-                                                               _FIG9, _AERIAL)}
+                                                               _FIG9, _AERIAL, _WHOI)}
 DEFAULT_PRESET = "fig5"
 
 
