@@ -23,7 +23,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from towline.study import run_study  # noqa: E402
-from towline.study.cases import run_case  # noqa: E402
+from towline.study.cases import run_case, warm_up  # noqa: E402
 from towline.study.spec import study_from_dict  # noqa: E402
 
 
@@ -36,21 +36,22 @@ def steady_study(n: int):
 
 
 def transient_study(n: int):
-    return study_from_dict({"preset": "fig9-noonan", "study": {
+    """The paper's Fig. 5 system entering its turn, default lumped options (40 segments)."""
+    return study_from_dict({"preset": "fig5", "study": {
         "name": "bench-transient", "compute": "transient", "vary": {
-            "tow.speed": {"from": "1.5ft/s", "to": "2.5ft/s", "n": n}}}})
+            "tow.speed": {"from": "5kn", "to": "7kn", "n": n}}}})
 
 
 def serial_cost(study, m: int) -> float:
     """s per case, in this process, after one warm-up case (the reference)."""
     cases = study.cases()
     tasks = [{"index": c.index, "compute": study.compute, "raw": study.case_raw(c),
-              "options": study.options} for c in cases[:m + 1]]
-    run_case(tasks[0])
+              "options": study.options} for c in cases[:m]]
+    warm_up(study.compute, study.options)
     t0 = time.perf_counter()
-    for t in tasks[1:]:
+    for t in tasks:
         run_case(t)
-    return (time.perf_counter() - t0) / max(1, len(tasks) - 1)
+    return (time.perf_counter() - t0) / max(1, len(tasks))
 
 
 def timed(study, workers: int, tmp: Path, tag: str, repeat: int) -> dict[str, float]:
@@ -94,7 +95,7 @@ def bench(name: str, study, tmp: Path, serial_m: int, repeat: int) -> dict[str, 
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--steady-cases", type=int, default=600)
-    ap.add_argument("--transient-cases", type=int, default=8)
+    ap.add_argument("--transient-cases", type=int, default=4)
     ap.add_argument("--repeat", type=int, default=3, help="runs of the steady study per setting")
     a = ap.parse_args()
     print(f"cores: {os.cpu_count()}, load average before: "
@@ -103,23 +104,23 @@ def main() -> int:
         tmp = Path(tmpd)
         bench("steady", steady_study(a.steady_cases), tmp, 50, a.repeat)
         try:
-            import lumped
+            from lumped.simulate import Simulation  # noqa: F401
 
-            have = hasattr(lumped, "simulate")
+            have = True
         except ImportError:
             have = False
         if have:
-            tr = bench("transient", transient_study(a.transient_cases), tmp, 2, 1)
-            c = 1.0 / tr["rate1"]  # s per case on one worker, pool overheads included
+            tr = bench("transient", transient_study(a.transient_cases), tmp, 1, 1)
+            c = tr["wall1"] / a.transient_cases  # s per case on one worker, end to end
             print("\n10,000-case transient study on a 100-core dask cluster (on paper):")
             print(f"  per-case cost on one worker: {c:.2f} s -> 10,000 cases = "
                   f"{1e4 * c / 3600:.1f} core-hours")
-            eff = min(1.0, (tr["rate2"] / tr["rate1"]) / 2.0)
+            eff = min(1.0, (tr["wall1"] / tr["wall2"]) / 2.0)  # few long cases: wall time
             print(f"  at the 2-worker efficiency measured here ({eff:.0%}): "
                   f"{1e4 * c / (100 * eff) / 60:.1f} min wall on 100 cores "
                   f"(+ about a minute of start-up and numba warm-up per worker, paid once)")
         else:
-            print("\ntransient study: skipped (lumped.simulate is not available yet)")
+            print("\ntransient study: skipped (lumped.simulate is not available)")
     print("\nload average after: " + " ".join(f"{x:.2f}" for x in os.getloadavg()))
     return 0
 

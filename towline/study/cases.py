@@ -18,8 +18,9 @@ steady     The continuum steady turn (steady.solver.solve, options from [study.s
            the scenario's [steady]): number of solutions and, for the first one (the solver's
            order), body radius R0, depth, tension at the vehicle and lag angle.  No solution
            is a failed case whose message is the solver's.
-transient  The lumped-mass simulation into the steady turn (lumped.simulate): the settled
-           body radius, depth, top tension, lag angle and the settling time.
+transient  The lumped-mass simulation of the turn entry (lumped.simulate.Simulation, one leg
+           until converged): the settled body radius, depth, top tension, lag angle and the
+           settling time from the rudder order.
 both       steady and transient, and the relative differences of radius and depth.
 """
 
@@ -118,16 +119,31 @@ def steady(scenario, options: dict[str, dict[str, Any]]) -> dict[str, Any]:
 
 
 def transient(scenario, options: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    import lumped as L
+    """lumped.simulate.Simulation: the vehicle, on a straight course (the cable in its steady
+    straight-tow shape), puts the rudder over into the scenario's turn and holds it until the
+    cable settles (one leg, until converged; [study.lumped] / [lumped] options).  A straight
+    tow runs its straight leg until converged.  Not settling (max_time, blow-up) is a failed
+    case with the simulator's message."""
+    from lumped.model import options_from_section
+    from lumped.path import Leg
+    from lumped.simulate import Simulation
 
-    res = L.simulate(scenario.system, options.get("lumped") or None)
-    out = {"transient_body_radius": float(_get(res, "body_radius", "R0")),
-           "transient_depth": float(_get(res, "body_depth", "depth")),
-           "transient_top_tension": float(_get(res, "top_tension")),
-           "transient_lag_angle": float(_get(res, "lag_angle", "lag")),
-           "settling_time": float(_get(res, "settling_time"))}
-    if not bool(_get(res, "success", default=True)):
-        raise CaseFailed(str(_get(res, "message", default="did not settle")), out)
+    system = scenario.system
+    tow = system.tow
+    leg = (Leg(kind="straight", until="converged") if tow.straight else
+           Leg(kind="turn", radius=tow.turn_radius, direction=tow.turn, until="converged"))
+    sim = Simulation(system, [leg], options_from_section(options.get("lumped") or {}),
+                     compare=False)
+    res = sim.run(keep_samples=False)
+    lr = res.legs[0]
+    st = lr.settled or {}
+    out = {"transient_body_radius": float(st.get("body_radius", math.nan)),
+           "transient_depth": float(st.get("body_depth", math.nan)),
+           "transient_top_tension": float(st.get("top_tension", math.nan)),
+           "transient_lag_angle": float(st.get("lag_angle", math.nan)),
+           "settling_time": float(lr.settle_time)}
+    if not lr.converged:
+        raise CaseFailed(f"did not settle ({res.status.reason}): {res.status.message}", out)
     return out
 
 
@@ -152,8 +168,10 @@ def both(scenario, options: dict[str, dict[str, Any]]) -> dict[str, Any]:
 KINDS: dict[str, Callable[..., dict[str, Any]]] = {
     "describe": describe, "steady": steady, "transient": transient, "both": both}
 
-# A small case per kind, run once per worker to compile (or load from cache) the jitted kernels
+# A small case per kind, run once per worker to compile (or load from cache) the jitted kernels:
+# the transient one is cut short (a few segments, 2 s of simulated time): compiling is the point.
 WARM_UP_PRESET = "fig9-noonan"
+WARM_UP_LUMPED = {"segments": 4, "max_time": 2.0, "EA": 1.0e5}
 
 
 def warm_up(compute: str, options: dict[str, dict[str, Any]] | None = None) -> str:
@@ -163,9 +181,12 @@ def warm_up(compute: str, options: dict[str, dict[str, Any]] | None = None) -> s
 
     sc = build_system({"preset": WARM_UP_PRESET})
     kinds = {"both": ("steady", "transient")}.get(compute, (compute,))
+    opts = {"steady": (options or {}).get("steady") or {}, "lumped": WARM_UP_LUMPED}
     for k in kinds:
         try:
-            KINDS[k](sc, options or {})
+            KINDS[k](sc, opts)
+        except CaseFailed:
+            pass  # the cut-short transient does not settle: it compiled all the same
         except Exception as e:  # noqa: BLE001 - a warm-up that fails must not stop a worker
             return f"warm-up of {k} failed: {type(e).__name__}: {e}"
     return f"warmed up {compute}"

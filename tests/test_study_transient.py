@@ -1,0 +1,64 @@
+"""Transient and both-kind studies (lumped-mass simulator): the same table on a process pool and
+on a dask LocalCluster, and the settled turn close to the steady solution.
+
+A light but real setting keeps it fast: the tank-test system (Fig. 9, 34 ft of cable) on 8
+segments with EA = 1e5 N (static stretch T/EA ~ 2e-4), which settles in ~0.2 s of computing.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from towline.study import run_study
+from towline.study.spec import study_from_dict
+
+pytest.importorskip("lumped.simulate", reason="the lumped simulator is not available")
+
+BOTH = {
+    "preset": "fig9-noonan",
+    "study": {"name": "tank", "compute": "both",
+              "vary": {"tow.speed": ["1.5ft/s", "2ft/s", "-1ft/s"]},
+              "lumped": {"segments": 8, "EA": 1.0e5}},
+}
+
+
+def table_rows(t):
+    return [{k: ("nan" if isinstance(v, float) and math.isnan(v) else v) for k, v in r.items()}
+            for r in t.to_pylist()]
+
+
+@pytest.fixture(scope="module")
+def pool_table(tmp_path_factory):
+    run = run_study(study_from_dict(BOTH), tmp_path_factory.mktemp("tr") / "t.parquet",
+                    workers=2, progress=False)
+    assert run.complete
+    return run.table
+
+
+def test_both_kind_rows(pool_table):
+    r = pool_table.to_pylist()
+    assert [x["success"] for x in r] == [True, True, False]
+    assert r[2]["message"].startswith("tow.speed = -0.3048: expected")
+    for x in r[:2]:
+        assert x["settling_time"] > 0
+        assert x["steady_n_solutions"] == 1
+        # the settled lumped turn against the continuum: 8 segments give an O(1/N^2)
+        # discretisation error (lumped/model.py: ~0.1 % at N = 40, so ~2.5 % at N = 8), and
+        # the two models differ in added-mass form and EA (DESIGN/PHYSICS notes); 5 % bounds both
+        assert abs(x["radius_difference"]) < 0.05
+        assert abs(x["depth_difference"]) < 0.05
+    # the paper's conclusion (1): the faster turn pulls the body in
+    assert r[1]["transient_body_radius"] < r[0]["transient_body_radius"]
+
+
+def test_transient_on_dask_is_the_same_table(pool_table, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        run = run_study(study_from_dict(BOTH), tmp_path / "d.parquet", client=client,
+                        progress=False)
+    assert table_rows(run.table) == table_rows(pool_table)
+    assert run.table.schema.equals(pool_table.schema, check_metadata=True)
