@@ -131,6 +131,10 @@ def add_subcommands(subparsers) -> None:
     q.set_defaults(func=cmd_info)
 
 
+#: towline/cli.py calls ``register(subparsers)`` on every room's cli module.
+register = add_subcommands
+
+
 def _kind(path: Path) -> str:
     try:
         with open(path, "rb") as f:
