@@ -269,26 +269,45 @@ def leg_from_dict(sec: dict[str, Any], i: int) -> Leg:
                angle=angle, transition=transition, speed=speed, speed_ramp=speed_ramp)
 
 
-def legs_from_section(sec: dict[str, Any], tow) -> list[Leg]:
-    """The legs of a [path] section, or the default when it has none: the scenario's tow
-    (a turn of tow.turn_radius, or straight) until converged, then (for a turn) a straight leg
-    until converged, i.e. turn entry and exit."""
+PATH_FIELDS = ("legs", "start", "transition")
+
+
+def path_from_section(sec: dict[str, Any], tow) -> tuple[list[Leg], str]:
+    """(legs, start) from a [path] section.
+
+    legs: [[path.legs]] tables (see :func:`leg_from_dict`); default: the scenario's tow (a turn
+      of tow.turn_radius, or straight) until converged, then (for a turn) a straight leg until
+      converged, i.e. turn entry and exit.
+    start: 'straight' (default: the vehicle comes off a straight course) or 'turn' (already
+      on the tow's turn at t = 0).
+    transition: s, curvature ramp time of the default legs' turn entry and exit (default 0)."""
     for k in sec:
-        if k not in ("legs",):
-            raise InputError(f"path.{k}", sec[k], "a known field of [path]: legs")
+        if k not in PATH_FIELDS:
+            raise InputError(f"path.{k}", sec[k], "a known field of [path]: " +
+                             ", ".join(PATH_FIELDS))
+    start = sec.get("start", "straight")
+    if start not in ("straight", "turn"):
+        raise InputError("path.start", start, "'straight' or 'turn'")
+    tr = _num(sec, "transition", "time", "path.transition", 0.0)
+    if math.isinf(tr):
+        raise InputError("path.transition", sec["transition"], "a finite time (s)")
     raw = sec.get("legs")
     if raw is None:
-        return default_legs(tow)
+        return default_legs(tow, transition=tr), start
+    if "transition" in sec:
+        raise InputError("path.transition", sec["transition"],
+                         "no path.transition with explicit legs (give each leg a transition)")
     if not isinstance(raw, list) or not raw:
         raise InputError("path.legs", raw, "a non-empty list of legs ([[path.legs]] tables)")
-    return [leg_from_dict(d, i) for i, d in enumerate(raw)]
+    return [leg_from_dict(d, i) for i, d in enumerate(raw)], start
 
 
-def default_legs(tow) -> list[Leg]:
+def default_legs(tow, transition: float = 0.0) -> list[Leg]:
     if tow.straight:
-        return [Leg(kind="straight", until="converged")]
-    return [Leg(kind="turn", radius=tow.turn_radius, direction=tow.turn, until="converged"),
-            Leg(kind="straight", until="converged")]
+        return [Leg(kind="straight", until="converged", transition=transition)]
+    return [Leg(kind="turn", radius=tow.turn_radius, direction=tow.turn, until="converged",
+                transition=transition),
+            Leg(kind="straight", until="converged", transition=transition)]
 
 
 # ----------------------------------------------------------------------------- path

@@ -41,7 +41,7 @@ from towline.errors import InputError, SolverError
 
 from . import kernel as K
 from .model import LumpedOptions, discretize
-from .path import P_T0, Leg, Path, default_legs
+from .path import P_LEG, P_T0, Leg, Path, default_legs
 from .stream import RunMeta, RunStatus, SampleBlock, SampleSink, concat_blocks
 from .steady_link import rigid_velocities, steady_solution, vehicle_frame_to_inertial
 
@@ -448,7 +448,7 @@ class Simulation:
 
     def _steady_start(self, li: int) -> float:
         """Start of leg li's last (constant) piece."""
-        rows = self.path.pieces[self.path.pieces[:, 9] == li]
+        rows = self.path.pieces[self.path.pieces[:, P_LEG] == li]
         return float(rows[-1, P_T0]) if len(rows) else math.nan
 
     def _update(self, blk: SampleBlock, steps: np.ndarray):
