@@ -24,8 +24,18 @@ ROOMS = (
 )
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (no usage dump), as every other bad input gets."""
+
+    def error(self, message: str):
+        hint = ""
+        if "expected one argument" in message:
+            hint = " (a negative value is written with '=': --speed=-3kn)"
+        self.exit(2, f"{self.prog}: error: {message}{hint}; see {self.prog} --help\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="towline",
         description="Cable and towed body behind a turning vehicle: steady solutions "
                     "(Choo & Casarella 1971) and lumped-mass transients.")
