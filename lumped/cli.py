@@ -139,7 +139,8 @@ def _fmt(x: float, unit: str = "", nd: int = 4) -> str:
     return f"{x:.{nd}g}{(' ' + unit) if unit else ''}"
 
 
-def _print_summary(res, sim, out=sys.stdout) -> None:
+def _print_summary(res, sim, out=None) -> None:
+    out = out or sys.stdout
     d = sim.disc
     print(f"towline simulate: {sim.system.name or 'scenario'}; {d.n_segments} segments, "
           f"EA = {d.EA:.4g} N{' (default E = 1e11 Pa x A)' if d.EA_default else ''}, "
@@ -183,7 +184,7 @@ def cmd_simulate(args, sinks_hook=None) -> int:
 
     over = _opt_overrides(args)
     if args.restart:
-        keep = {k: over[k] for k in ("max_time", "tol", "output_interval") if k in over}
+        keep = {k: over[k] for k in ("max_time", "tol") if k in over}
         sim = Simulation.from_checkpoint(args.restart, **keep)
     else:
         sc = scenario_from_args(args)

@@ -40,7 +40,7 @@ from steady.model import Body, Cable, Fluid, System, Tow
 from towline.errors import InputError, SolverError
 
 from . import kernel as K
-from .model import LumpedOptions, discretize
+from .model import DEFAULT_MAX_TIME, LumpedOptions, discretize
 from .path import P_LEG, P_T0, Leg, Path, default_legs
 from .stream import RunMeta, RunStatus, SampleBlock, SampleSink, concat_blocks
 from .steady_link import rigid_velocities, steady_solution, vehicle_frame_to_inertial
@@ -536,8 +536,9 @@ class Simulation:
     @classmethod
     def from_checkpoint(cls, file: str | FsPath, *, compare: bool = True,
                         **option_overrides) -> "Simulation":
-        """Continue a saved run.  option_overrides may change max_time (and tol, output
-        settings other than the step); the physics and dt come from the checkpoint."""
+        """Continue a saved run.  option_overrides may change max_time (default: the saved
+        one or lumped.model.DEFAULT_MAX_TIME, whichever is later) and tol; the physics, dt,
+        output interval, path and convergence history come from the checkpoint."""
         try:
             z = np.load(file, allow_pickle=False)
         except (OSError, ValueError) as e:
@@ -553,6 +554,8 @@ class Simulation:
         system = _system_from_dict(info["system"])
         od = dict(info["options"])
         od["current"] = tuple(od["current"]) if od["current"] is not None else None
+        if option_overrides.get("max_time") is None:  # a stop, not physics: go on by default
+            od["max_time"] = max(float(od["max_time"]), DEFAULT_MAX_TIME)
         od.update({k: v for k, v in option_overrides.items() if v is not None})
         opts = LumpedOptions(**od)
         rs = {"path": info["path"], "legs": info["legs"], "dt": data["dt"],

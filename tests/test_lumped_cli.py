@@ -1,0 +1,87 @@
+"""`towline simulate`: a small scenario file end to end (--json), restart, bad input (exit 2,
+one line, no traceback)."""
+
+import json
+
+import pytest
+
+from towline.cli import main
+
+SMALL = """
+name = "small"
+[fluid]
+preset = "fresh_water"
+[cable]
+length = "10m"
+diameter = "5mm"
+mass_per_length = "0.2kg/m"
+EA = "20kN"
+[body]
+shape = "general"
+mass = "5kg"
+drag_area = "0.01m^2"
+[tow]
+speed = "1m/s"
+turn_radius = "5m"
+turn = "port"
+[lumped]
+segments = 6
+window = "10s"
+output_interval = "0.5s"
+"""
+
+
+@pytest.fixture
+def scen(tmp_path):
+    p = tmp_path / "small.toml"
+    p.write_text(SMALL)
+    return p
+
+
+def test_simulate_small_scenario_json(scen, capsys):
+    rc = main(["simulate", "--scenario", str(scen), "--json", "--no-logs"])
+    out = capsys.readouterr().out
+    assert rc == 0
+    d = json.loads(out)
+    assert d["status"] == "converged" and d["segments"] == 6
+    turn, straight = d["legs"]
+    assert turn["kind"] == "turn" and turn["converged"] and straight["converged"]
+    for k in ("body_radius", "body_depth", "top_tension", "lag_angle"):
+        assert abs(turn["diff_percent"][k]) < 1.0  # N = 6 on this case: ~0.3 %
+    assert d["units"]["top_tension"] == "N" and d["settings"]["EA_N"] == 2e4
+
+
+def test_simulate_text_summary_and_restart(scen, tmp_path, capsys):
+    ck = tmp_path / "ck.npz"
+    rc = main(["simulate", "--scenario", str(scen), "--max-time", "20s", "--checkpoint",
+               str(ck), "--no-progress"])
+    cap = capsys.readouterr()
+    assert rc == 1 and "max_time" in cap.err  # stopped before convergence: exit 1, said why
+    assert "leg 1 (turn port" in cap.out and ck.exists()
+    rc = main(["simulate", "--restart", str(ck), "--no-progress"])
+    cap = capsys.readouterr()
+    assert rc == 0 and "status: converged" in cap.out and "diff %" in cap.out
+
+
+@pytest.mark.parametrize("argv, field", [
+    (["-n", "0"], "lumped.segments"),
+    (["--dt", "5kn"], "--dt"),
+    (["--tol", "2"], "lumped.tol"),
+    (["--set", "lumped.colour=3"], "lumped.colour"),
+    (["--set", "path.start=sideways"], "path.start"),
+    (["--restart", "/nonexistent/ck.npz"], "--restart"),
+])
+def test_bad_input_exit_2_one_line(argv, field, capsys):
+    rc = main(["simulate", "--no-progress", *argv])
+    err = capsys.readouterr().err
+    assert rc == 2
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and field in lines[0] and "Traceback" not in err
+
+
+def test_bad_leg_in_scenario_file(tmp_path, capsys):
+    p = tmp_path / "bad.toml"
+    p.write_text(SMALL + '\n[[path.legs]]\nkind = "zigzag"\n')
+    rc = main(["simulate", "--scenario", str(p), "--no-progress"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "path.legs[0].kind" in err and len(err.strip().splitlines()) == 1
