@@ -1,0 +1,478 @@
+"""The lumped model's discrete steady state, solved directly, and its linear stability (SI).
+
+Steady state.  In a steady turn every node moves rigidly with the vehicle: seen from the frame
+turning with it the shape is frozen, so in inertial terms node i has velocity
+``v_i = Omega J x (r_i - c)`` and acceleration ``a_i = -Omega^2 (r_i - c)_horizontal`` (c the
+turn centre, Omega = U kappa, DERIVATION.md; the paper's Eqs. 1-2).  The equilibrium is the
+nonlinear system, in the 3N free node positions (node N is the vehicle, fixed),
+
+    g_i(r) = acc_i(r, v(r)) + Omega^2 (r_i - c)_h = 0,          i = 0..N-1,
+
+with ``acc`` the very right-hand side the time stepper integrates (lumped/kernel.py ``rhs``:
+tension, drag, side force, Morison added mass, weight, body loads).  Straight tow: Omega = 0,
+every node moves with the vehicle's velocity and g = acc.  Internal damping vanishes in rigid
+motion (segment lengths constant), so it does not enter.  Coordinates: the vehicle frame at
+heading 0 (x forward, y up, z starboard, origin at the vehicle; turn centre at z = -1/kappa).
+
+Newton on g with the block-tridiagonal Jacobian dg/dr (colored finite differences,
+lumped/implicit.py) and block Thomas solves, damped by backtracking on |g|; the first guess is
+the continuum (elastic, Morison added mass) steady solution at the nodes' unstretched arc
+lengths ``s_i = i l / N`` (steady.solver.solve + shape_in_vehicle_frame), so the Newton
+iterations only remove the O(1/N^2) lumping error.
+
+Stability.  About an equilibrium, with rotating-frame node positions q and velocities u of the
+free nodes (state x = (q, u), 6N), the equations of motion in the turning frame are
+
+    dq/dt = u,   du/dt = acc(q, Omega J x (q - c) + u) - 2 Omega J x u - Omega J x (Omega J x (q - c))
+
+(Coriolis and centrifugal terms; acc is rotation covariant, so it can be evaluated with the
+rotating components at the instant the frames coincide).  ``acc = M(q)^-1 F`` already solves
+with the node mass matrices including the Morison added mass, so the linearization
+``dx/dt = A x`` with
+
+    A = [[0, I], [A_r + A_v W - W^2, A_v - 2 W]],   W = Omega [J x]  (block diagonal)
+
+is the generalized eigenproblem ``(lambda^2 M + lambda C + K) x = 0`` reduced by M^-1, with the
+derivative of M(q) included.  Eigenvalues with a positive real part are unstable modes.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from steady.model import System
+from towline.errors import InputError, SolverError
+from towline.jit import njit
+
+from . import kernel as K
+from .implicit import acc_jacobians, block_factor, block_solve, soft_params
+from .kernel import rhs
+from .model import LumpedOptions, discretize
+
+
+# ----------------------------------------------------------------------------- kernels
+@njit
+def set_rigid(r, v, omega, cz, u):
+    """Velocities (m/s) of points r moving rigidly with the vehicle (heading-0 vehicle frame):
+    rotation Omega J about (0, *, cz) in a turn, translation (u, 0, 0) if omega == 0."""
+    for i in range(r.shape[0]):
+        if omega != 0.0:
+            v[i, 0] = omega * (r[i, 2] - cz)
+            v[i, 1] = 0.0
+            v[i, 2] = -omega * r[i, 0]
+        else:
+            v[i, 0] = u
+            v[i, 1] = 0.0
+            v[i, 2] = 0.0
+
+
+@njit
+def eq_residual(r, v, prm, omega, cz, u, acc, ten, g):
+    """g_i = acc_i(r, v(r)) + Omega^2 (r_i - c)_h (m/s^2), i = 0..N-1; returns max strain."""
+    set_rigid(r, v, omega, cz, u)
+    emax = rhs(r, v, prm, acc, ten)
+    n = r.shape[0] - 1
+    w2 = omega * omega
+    for i in range(n):
+        g[i, 0] = acc[i, 0] + w2 * r[i, 0]
+        g[i, 1] = acc[i, 1]
+        if omega != 0.0:
+            g[i, 2] = acc[i, 2] + w2 * (r[i, 2] - cz)
+        else:
+            g[i, 2] = acc[i, 2]
+    return emax
+
+
+@njit
+def eq_jacobian(r, v, prm, psoft, omega, acc0, lo, di, up):
+    """Blocks dg_i/dr_j (1/s^2) of the steady-state residual: the rigid-motion rhs Jacobian
+    (implicit.acc_jacobians: analytic axial law, colored differences for the rest) plus the
+    centripetal term Omega^2 on x and z.  v must be the rigid velocities of r."""
+    acc_jacobians(r, v, prm, psoft, acc0, lo, di, up, lo, di, up, False, True, omega)
+    w2 = omega * omega
+    for i in range(r.shape[0] - 1):
+        di[i, 0, 0] += w2
+        di[i, 2, 2] += w2
+
+
+@njit
+def _norm(g):
+    s = 0.0
+    for i in range(g.shape[0]):
+        for a in range(3):
+            s += g[i, a] * g[i, a]
+    return math.sqrt(s)
+
+
+@njit
+def arc_update(r0, dx, lam, r):
+    """r = r0 + lam dx to first order, built segment by segment from the vehicle (node N,
+    fixed) down: each segment takes the direction of its updated chord and the length
+    |r0_{j+1} - r0_j| + lam tau . (dx_{j+1} - dx_j) (the linearized stretch).  A plain
+    r0 + lam dx turns a transverse move delta of a node into a stretch delta^2 / (2 L0) that
+    the axial stiffness EA / L0 multiplies into a huge spurious tension (the geometric
+    nonlinearity of a stiff cable); this update moves nodes along arcs instead, so Newton's
+    quadratic convergence is kept (the difference is O(dx^2)) and its reach is much larger."""
+    n = r0.shape[0] - 1
+    for a in range(3):
+        r[n, a] = r0[n, a]
+    for j in range(n - 1, -1, -1):
+        ex = 0.0
+        ey = 0.0
+        ez = 0.0
+        if j + 1 < n:
+            ex = dx[j + 1, 0]
+            ey = dx[j + 1, 1]
+            ez = dx[j + 1, 2]
+        ddx = lam * (ex - dx[j, 0])
+        ddy = lam * (ey - dx[j, 1])
+        ddz = lam * (ez - dx[j, 2])
+        ox = r0[j + 1, 0] - r0[j, 0]
+        oy = r0[j + 1, 1] - r0[j, 1]
+        oz = r0[j + 1, 2] - r0[j, 2]
+        lo_ = math.sqrt(ox * ox + oy * oy + oz * oz)
+        ln = lo_ + (ox * ddx + oy * ddy + oz * ddz) / lo_
+        cx = ox + ddx
+        cy = oy + ddy
+        cz = oz + ddz
+        f = ln / math.sqrt(cx * cx + cy * cy + cz * cz)
+        r[j, 0] = r[j + 1, 0] - f * cx
+        r[j, 1] = r[j + 1, 1] - f * cy
+        r[j, 2] = r[j + 1, 2] - f * cz
+
+
+@njit
+def newton_equilibrium(r, v, prm, omega, cz, u, xtol, max_iter, info):
+    """Solve g(r) = 0 in place (r: (N+1, 3), node N fixed).  Damped Newton: full steps while
+    |g| falls, else halving (down to 1/1024; then the step is taken anyway).
+    info[0] = iterations, info[1] = max |g| (m/s^2), info[2] = last max |step| (m),
+    info[3] = max strain.  Returns 0 converged (max |step| < xtol, or a plateau of the step
+    below 1e3 xtol: the round-off level of g for stiff cables at large N), 1 not converged,
+    2 singular Jacobian, 3 non-finite."""
+    n = r.shape[0] - 1
+    acc = np.empty_like(r)
+    ten = np.empty(n)
+    g = np.empty((n, 3))
+    gt = np.empty((n, 3))
+    dx = np.empty((n, 3))
+    r0 = np.empty((n + 1, 3))
+    lo = np.zeros((n, 3, 3))
+    di = np.zeros((n, 3, 3))
+    up = np.zeros((n, 3, 3))
+    sinv = np.zeros((n, 3, 3))
+    cp = np.zeros((n, 3, 3))
+    psoft = soft_params(prm)
+    code = 1
+    emax = eq_residual(r, v, prm, omega, cz, u, acc, ten, g)
+    nrm = _norm(g)
+    step = math.inf
+    prev = math.inf
+    it = 0
+    while it < max_iter:
+        if not math.isfinite(nrm):
+            code = 3
+            break
+        eq_jacobian(r, v, prm, psoft, omega, acc, lo, di, up)
+        if not block_factor(lo, di, up, sinv, cp):
+            code = 2
+            break
+        for i in range(n):
+            for a in range(3):
+                dx[i, a] = -g[i, a]
+        block_solve(lo, sinv, cp, dx, dx)
+        for i in range(n + 1):
+            for a in range(3):
+                r0[i, a] = r[i, a]
+        lam = 1.0
+        while True:
+            arc_update(r0, dx, lam, r)
+            emax = eq_residual(r, v, prm, omega, cz, u, acc, ten, gt)
+            nt = _norm(gt)
+            if (math.isfinite(nt) and nt <= (1.0 - 1e-4 * lam) * nrm) or lam < 1e-3:
+                break
+            lam *= 0.5
+        it += 1
+        step = 0.0
+        for i in range(n):
+            for a in range(3):
+                d = abs(r[i, a] - r0[i, a])
+                if d > step:
+                    step = d
+                g[i, a] = gt[i, a]
+        nrm = nt
+        # converged; or stagnating at the round-off level (a plateau within 1e3 xtol)
+        if step < xtol or (step < 1e3 * xtol and step > 0.5 * prev):
+            code = 0
+            break
+        prev = step
+    gmax = 0.0
+    for i in range(n):
+        for a in range(3):
+            if abs(g[i, a]) > gmax:
+                gmax = abs(g[i, a])
+    info[0] = it
+    info[1] = gmax
+    info[2] = step
+    info[3] = emax
+    return code
+
+
+@njit
+def rotating_jacobian(r, v, prm, omega, cz, u, out):
+    """The 6N x 6N linearization A of the turning-frame equations of motion about the
+    equilibrium r (module doc), dense, state order (q_0..q_{N-1}, u_0..u_{N-1}), 3 components
+    each: A = [[0, I], [A_r|rigid + Omega^2 P_h, A_v - 2 W]] with the block Jacobians of
+    implicit.acc_jacobians (A_r|rigid = A_r + A_v W).  out (6N, 6N) zeroed by the caller."""
+    n = r.shape[0] - 1
+    acc0 = np.empty_like(r)
+    ten = np.empty(n)
+    set_rigid(r, v, omega, cz, u)
+    rhs(r, v, prm, acc0, ten)
+    psoft = soft_params(prm)
+    lo_r = np.zeros((n, 3, 3))
+    di_r = np.zeros((n, 3, 3))
+    up_r = np.zeros((n, 3, 3))
+    lo_v = np.zeros((n, 3, 3))
+    di_v = np.zeros((n, 3, 3))
+    up_v = np.zeros((n, 3, 3))
+    acc_jacobians(r, v, prm, psoft, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, False, True,
+                  omega)
+    dlo = np.zeros((n, 3, 3))
+    ddi = np.zeros((n, 3, 3))
+    dup = np.zeros((n, 3, 3))
+    acc_jacobians(r, v, prm, psoft, acc0, dlo, ddi, dup, lo_v, di_v, up_v, True, False,
+                  omega)  # A_v (its non-rigid A_r is not needed)
+    m3 = 3 * n
+    for i in range(m3):
+        out[i, m3 + i] = 1.0  # dq/dt = u
+    w2 = omega * omega
+    for i in range(n):
+        for a in range(3):
+            for b in range(3):
+                out[m3 + 3 * i + a, 3 * i + b] = di_r[i, a, b]
+                out[m3 + 3 * i + a, m3 + 3 * i + b] = di_v[i, a, b]
+                if i > 0:
+                    out[m3 + 3 * i + a, 3 * (i - 1) + b] = lo_r[i, a, b]
+                    out[m3 + 3 * i + a, m3 + 3 * (i - 1) + b] = lo_v[i, a, b]
+                if i < n - 1:
+                    out[m3 + 3 * i + a, 3 * (i + 1) + b] = up_r[i, a, b]
+                    out[m3 + 3 * i + a, m3 + 3 * (i + 1) + b] = up_v[i, a, b]
+        # centrifugal: d/dq of -W^2 (q - c) = +Omega^2 on x, z;  Coriolis -2 W u
+        out[m3 + 3 * i + 0, 3 * i + 0] += w2
+        out[m3 + 3 * i + 2, 3 * i + 2] += w2
+        out[m3 + 3 * i + 0, m3 + 3 * i + 2] -= 2.0 * omega
+        out[m3 + 3 * i + 2, m3 + 3 * i + 0] += 2.0 * omega
+
+
+# ----------------------------------------------------------------------------- Python API
+def _motion(system: System, speed, curvature):
+    tow = system.tow
+    sp = float(tow.speed if speed is None else speed)
+    if curvature is None:
+        k = 0.0 if tow.straight else (1.0 if tow.turn == "port" else -1.0) / tow.turn_radius
+    else:
+        k = float(curvature)
+    return sp, k
+
+
+@dataclass
+class Equilibrium:
+    """A discrete steady state (SI), in the vehicle frame at heading 0 (x forward, y up, z
+    starboard, origin at the vehicle): r (N+1, 3) node positions, body first, vehicle last;
+    v (N+1, 3) their inertial velocities; tension (N,) per segment (N).  omega (rad/s, > 0
+    port), curvature (1/m), speed (m/s), turn centre at z = cz (m; nan straight).
+    iterations, residual (max |g|, m/s^2), step (last Newton step, m), seconds (Newton only),
+    guess_seconds (continuum first guess), max_strain."""
+
+    r: np.ndarray
+    v: np.ndarray
+    tension: np.ndarray
+    speed: float
+    curvature: float
+    omega: float
+    cz: float
+    iterations: int
+    residual: float
+    step: float
+    seconds: float
+    guess_seconds: float
+    max_strain: float
+    disc: Any = field(repr=False)
+    guess: np.ndarray | None = field(repr=False, default=None)
+
+    @property
+    def n_segments(self) -> int:
+        return self.r.shape[0] - 1
+
+    @property
+    def body_radius(self) -> float:
+        """Body's distance from the turn centre (m; nan straight)."""
+        if self.omega == 0.0:
+            return math.nan
+        return float(math.hypot(self.r[0, 0], self.r[0, 2] - self.cz))
+
+    @property
+    def depth(self) -> float:
+        """Body below the vehicle (m)."""
+        return float(-self.r[0, 1])
+
+    def state_at(self, vs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Inertial (r, v) of this steady state for a vehicle at state vs (path.Path.state(t):
+        position, heading vs[9])."""
+        h = float(vs[9])
+        c, s = math.cos(h), math.sin(h)
+        # columns: forward (cos h, 0, -sin h), up, starboard (sin h, 0, cos h)
+        rot = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+        r = vs[None, 0:3] + self.r @ rot.T
+        v = self.v @ rot.T
+        return r, v
+
+
+def continuum_guess(system: System, n_segments: int, EA: float, speed: float, curvature: float,
+                    solution=None) -> np.ndarray:
+    """(N+1, 3) vehicle-frame node positions from the continuum steady solution (elastic, same
+    EA, Morison added mass), or from a given steady Solution, at s_i = i l / N.
+
+    The chord of a curved cable is shorter than its arc (by L0^3 kappa^2 / 24), which for a
+    coarse N can exceed the elastic stretch L0 T / EA and leave segments slack (no axial
+    stiffness: a singular Newton matrix).  So the guess is rebuilt from the vehicle down: each
+    segment keeps its continuum chord direction and gets the length L0 (1 + T(s_mid) / EA)."""
+    if solution is None:
+        from .steady_link import steady_solution
+
+        solution, res = steady_solution(system, EA, speed=speed, curvature=curvature,
+                                        current=system.tow.current if curvature == 0.0 else 0.0)
+        if solution is None:
+            raise SolverError(f"no continuum steady solution to start from: {res.message}")
+    l_ = system.cable.length
+    s = np.linspace(0.0, l_, n_segments + 1)
+    pr = solution.profile(s)
+    xyz = np.column_stack([pr.x, pr.y, pr.z]).astype(float)
+    tm = 0.5 * (np.asarray(pr.T[1:]) + np.asarray(pr.T[:-1]))
+    L0 = l_ / n_segments
+    out = np.zeros_like(xyz)
+    for j in range(n_segments - 1, -1, -1):
+        d = xyz[j + 1] - xyz[j]
+        out[j] = out[j + 1] - d / np.linalg.norm(d) * L0 * (1.0 + max(tm[j], 0.0) / EA)
+    return out
+
+
+def equilibrium(system: System, n_segments: int | None = None, *,
+                options: LumpedOptions | None = None, speed: float | None = None,
+                curvature: float | None = None, guess: np.ndarray | None = None,
+                solution=None, xtol: float = 1e-12, max_iter: int = 60) -> Equilibrium:
+    """The lumped model's steady state for a steady turn (curvature != 0, 1/m, > 0 port) or a
+    straight tow (curvature 0), default the system's tow.
+
+    guess: (N+1, 3) vehicle-frame positions to start from; else the shape of ``solution`` (a
+    steady.solver.Solution), else the continuum solver's solution.  xtol: Newton stops when
+    its step is below xtol * cable length.  Raises SolverError if Newton does not converge."""
+    opts = options if options is not None else LumpedOptions(
+        n_segments=n_segments if n_segments is not None else 40)
+    if n_segments is not None and opts.n_segments != n_segments:
+        from dataclasses import replace
+        opts = replace(opts, n_segments=n_segments)
+    n = opts.n_segments
+    sp, k = _motion(system, speed, curvature)
+    if k != 0.0 and sp <= 0.0:
+        raise InputError("tow.speed", sp, "a speed > 0 (m/s) in a turn")
+    disc = discretize(system, opts)
+    if k != 0.0 and any(c != 0.0 for c in disc.current):
+        raise InputError("lumped.current", list(disc.current), "no current in a steady turn")
+    t0 = time.perf_counter()
+    if guess is None:
+        guess = continuum_guess(system, n, disc.EA, sp, k, solution)
+    guess = np.asarray(guess, dtype=float)
+    if guess.shape != (n + 1, 3) or not np.all(np.isfinite(guess)):
+        raise InputError("guess", f"array of shape {guess.shape}", f"finite ({n + 1}, 3) positions")
+    t1 = time.perf_counter()
+    r = np.ascontiguousarray(guess.copy())
+    r[n] = 0.0
+    v = np.zeros_like(r)
+    omega = sp * k
+    cz = -1.0 / k if k != 0.0 else math.nan
+    czk = cz if k != 0.0 else 0.0
+    info = np.zeros(4)
+    code = newton_equilibrium(r, v, disc.prm, omega, czk, sp, xtol * system.cable.length,
+                              max_iter, info)
+    t2 = time.perf_counter()
+    if code != 0:
+        why = {1: f"not converged in {max_iter} iterations (last step {info[2]:.3g} m)",
+               2: "singular Jacobian", 3: "non-finite residual"}[code]
+        raise SolverError(f"discrete steady state (N = {n}): {why}")
+    ten = np.empty(n)
+    K.tensions(r, v, disc.prm, ten)
+    return Equilibrium(r=r, v=v.copy(), tension=ten, speed=sp, curvature=k, omega=omega, cz=cz,
+                       iterations=int(info[0]), residual=float(info[1]), step=float(info[2]),
+                       seconds=t2 - t1, guess_seconds=t1 - t0, max_strain=float(info[3]),
+                       disc=disc, guess=guess)
+
+
+# ----------------------------------------------------------------------------- stability
+@dataclass
+class Stability:
+    """Linear stability of a discrete steady state in the turning frame.
+
+    eigenvalues (6N complex, 1/s, sorted by decreasing real part); max_real (1/s); verdict
+    'stable' | 'unstable' | 'marginal'; growth_time 1/max_real (s) when unstable;
+    equilibrium: the Equilibrium linearized about."""
+
+    eigenvalues: np.ndarray
+    max_real: float
+    verdict: str
+    equilibrium: Equilibrium
+    tol: float
+
+    @property
+    def stable(self) -> bool:
+        return self.verdict == "stable"
+
+    @property
+    def growth_time(self) -> float:
+        return 1.0 / self.max_real if self.max_real > 0 else math.inf
+
+    def leading_mode(self) -> np.ndarray:
+        return self.eigenvalues[0]
+
+    def to_dict(self, n_eig: int = 6) -> dict[str, Any]:
+        ev = self.eigenvalues[:n_eig]
+        return {"verdict": self.verdict, "max_real": self.max_real,
+                "leading_eigenvalues": [[float(e.real), float(e.imag)] for e in ev],
+                "n_segments": self.equilibrium.n_segments}
+
+
+def linearization(eq: Equilibrium) -> np.ndarray:
+    """The dense 6N x 6N turning-frame system matrix A about eq (module doc)."""
+    n = eq.n_segments
+    a = np.zeros((6 * n, 6 * n))
+    r = eq.r.copy()
+    v = np.zeros_like(r)
+    czk = eq.cz if eq.omega != 0.0 else 0.0
+    rotating_jacobian(r, v, eq.disc.prm, eq.omega, czk, eq.speed, a)
+    return a
+
+
+def stability(system: System, solution=None, n_segments: int = 40, *,
+              options: LumpedOptions | None = None, eq: Equilibrium | None = None,
+              rel_tol: float = 1e-9) -> Stability:
+    """Eigenvalues of the discrete model linearized about the steady state nearest the steady
+    solver's ``solution`` (a steady.solver.Solution of this system; None: the continuum
+    solver's solution for the system's tow) at N = n_segments, and a verdict.
+
+    Verdict: 'unstable' if some eigenvalue has Re > tol, 'stable' if all have Re < -tol,
+    else 'marginal', with tol = rel_tol * max |lambda| (the round-off level of the
+    finite-difference linearization relative to the stiff axial modes) + 1e-9 1/s."""
+    if eq is None:
+        eq = equilibrium(system, n_segments, options=options, solution=solution)
+    a = linearization(eq)
+    ev = np.linalg.eigvals(a)
+    ev = ev[np.argsort(-ev.real, kind="stable")]
+    mr = float(ev[0].real)
+    tol = rel_tol * float(np.max(np.abs(ev))) + 1e-9
+    verdict = "unstable" if mr > tol else ("stable" if mr < -tol else "marginal")
+    return Stability(eigenvalues=ev, max_real=mr, verdict=verdict, equilibrium=eq, tol=tol)
