@@ -86,9 +86,10 @@ def bench(name: str, study, tmp: Path, serial_m: int, repeat: int) -> dict[str, 
               f"{b['n'] / b['wall']:8.1f} cases/s; first row after {b['start']:5.2f} s "
               f"(pool start, warm-up); then {b['rate']:8.1f} cases/s = "
               f"{b['rate'] * c1:5.2f} x the reference")
-    print(f"  speed-up 2 vs 1 workers: {res['wall1'] / res['wall2']:.2f} end to end, "
-          f"{res['rate2'] / res['rate1']:.2f} once the workers are up (ideal: 2 on 2 free "
-          f"cores)")
+    up = (f", {res['rate2'] / res['rate1']:.2f} once the workers are up"
+          if len(study.cases()) >= 16 else " (too few cases for a rate once up)")
+    print(f"  speed-up 2 vs 1 workers: {res['wall1'] / res['wall2']:.2f} end to end{up} "
+          f"(ideal: 2 on 2 free cores)")
     return res
 
 
