@@ -1,1 +1,461 @@
-"""(being written)"""
+"""Lumped (time domain) against steady (continuum), like with like: matched options (the same
+EA through the elastic steady option, Morison added mass in the steady solver, the same drag
+laws: both models call steady/forces.py).  Steady turns on the paper's Figs. 5-8 cases and the
+aerial orbit; the error against N; what each matched option is worth; straight tow; turn
+entry/exit transients at two N and two dt."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .common import observed_order, plt, preset, rel, steady, system
+from .registry import CaseResult, case, check
+
+
+# ----------------------------------------------------------------------------- helpers
+def reference(sysm, EA):
+    """The like-for-like steady solution: elastic with the lumped model's EA, Morison."""
+    from dataclasses import replace
+
+    s2 = replace(sysm, cable=replace(sysm.cable, EA=EA))
+    return steady(s2, elastic=True, added_mass="morison").solutions[0]
+
+
+def shape_errors(X, tension, sol, sysm):
+    """Whole-shape differences between lumped nodes (vehicle frame X, (N+1, 3), body first) and
+    the steady solution at the same unstretched s: max |dR|/l, max |d depth|/l, max |d theta|
+    (rad), max |dT|/T(l) (segment tensions at their midpoints).  Straight tow: x, depth, z."""
+    n = X.shape[0] - 1
+    l_ = sysm.cable.length
+    s = np.linspace(0.0, l_, n + 1)
+    pr = sol.profile(s)
+    sm = (np.arange(n) + 0.5) * l_ / n
+    prm = sol.profile(sm)
+    out = {"T": float(np.max(np.abs(tension - prm.T)) / pr.T[-1])}
+    depth_l = -X[:, 1]
+    depth_s = pr.Y[-1] - pr.Y
+    out["depth"] = float(np.max(np.abs(depth_l - depth_s)) / l_)
+    if sysm.tow.straight:
+        out["x"] = float(np.max(np.abs(X[:, 0] - pr.x)) / l_)
+        out["z"] = float(np.max(np.abs(X[:, 2] - pr.z)) / l_)
+        return out, None
+    rl = sysm.tow.turn_radius
+    sg = -1.0 if sysm.tow.turn == "port" else 1.0  # turn centre at z = sg * R_l
+    rel_z = X[:, 2] - sg * rl
+    R = np.hypot(X[:, 0], rel_z)
+    ang = np.unwrap(np.arctan2(X[::-1, 0], -sg * rel_z[::-1]))[::-1]  # vehicle = 0
+    theta = ang - ang[0]  # from the body, like the steady theta (port > 0)
+    out["R"] = float(np.max(np.abs(R - pr.R)) / l_)
+    out["theta"] = float(np.max(np.abs(np.abs(theta) - np.abs(pr.theta))))
+    return out, (R, depth_l, theta)
+
+
+def _overlay(ax_s, ax_p, sol, lumped_pts, label, color):
+    pr = sol.profile_grid
+    ax_s.plot(pr.R, pr.Y[-1] - pr.Y, "-", color=color, lw=2.5, alpha=0.35)
+    th = pr.theta - pr.theta[-1]
+    ax_p.plot(pr.R * np.cos(th), pr.R * np.sin(th), "-", color=color, lw=2.5, alpha=0.35)
+    if lumped_pts is not None:
+        R, depth, theta = lumped_pts
+        thl = np.sign(pr.theta[-1] or 1.0) * np.abs(theta) - pr.theta[-1]
+        ax_s.plot(R, depth, "o", color=color, ms=2.5, label=label)
+        ax_p.plot(R * np.cos(thl), R * np.sin(thl), "o", color=color, ms=2.5, label=label)
+
+
+PRESETS_TURN = ("fig5", "fig8-left", "fig8-right", "aerial-orbit")
+
+
+def _like_with_like(ctx, name, presets, n, tol_q, tol_lag, tol_shape):
+    from .lumped_api import run_turn, settled_vehicle_frame
+
+    rows = []
+    tab = ["| preset | N | quantity | lumped | steady | diff |", "|---|---|---|---|---|---|"]
+    p = plt()
+    fig, axes = p.subplots(len(presets), 2, figsize=(9, 3.4 * len(presets)), squeeze=False)
+    colors = ("C0", "C1", "C2", "C3")
+    for k, pre in enumerate(presets):
+        sysm = system(preset(pre))
+        res, sim = run_turn(sysm, n)
+        lg = res.legs[0]
+        sol = reference(sysm, sim.disc.EA)
+        ld = lg.settled
+        q = {"body_radius": (ld["body_radius"], sol.R0, "m"),
+             "body_depth": (ld["body_depth"], sol.depth, "m"),
+             "top_tension": (ld["top_tension"], sol.T_vehicle, "N")}
+        rows.append(check(name, f"{pre} N={n}: settled ({res.status.reason})",
+                          float(res.status.reason == "converged"), 1.0, 0, kind="abs"))
+        for key, (lv, sv, unit) in q.items():
+            rows.append(check(name, f"{pre} N={n}: {key.replace('_', ' ')}", lv, sv, tol_q,
+                              unit=unit))
+            tab.append(f"| {pre} | {n} | {key} | {lv:.6g} | {sv:.6g} | {100 * rel(lv, sv):.3f}% |")
+        rows.append(check(name, f"{pre} N={n}: lag", abs(ld["lag_angle"]), abs(sol.lag), tol_lag,
+                          kind="abs", unit="rad"))
+        X = settled_vehicle_frame(res, sim)
+        errs, pts = shape_errors(X, res.tension, sol, sysm)
+        for key, lab in (("R", "max |dR(s)|/l"), ("depth", "max |dY(s)|/l"),
+                         ("theta", "max |dtheta(s)| (rad)"), ("T", "max |dT(s)|/T(l)")):
+            tl = tol_shape["theta" if key == "theta" else ("T" if key == "T" else "pos")]
+            rows.append(check(name, f"{pre} N={n}: shape {lab}", errs[key], 0.0, tl, kind="max"))
+        _overlay(axes[k, 0], axes[k, 1], sol, pts, f"lumped N={n}", colors[k])
+        axes[k, 0].invert_yaxis()
+        axes[k, 0].set_title(f"{pre}: side view (line: steady, dots: lumped)", fontsize=9)
+        axes[k, 0].set_xlabel("R (m)")
+        axes[k, 0].set_ylabel("depth (m)")
+        axes[k, 1].set_aspect("equal", adjustable="datalim")
+        axes[k, 1].set_title(f"{pre}: plan view, rotating frame", fontsize=9)
+        for a in axes[k]:
+            a.grid(alpha=0.3)
+            a.legend(fontsize=7)
+    fig.tight_layout()
+    ctx.savefig(fig, "overlay")
+    return rows, tab
+
+
+@case("lumped-vs-steady-fast", "Lumped (N=20, time domain) vs steady, like with like: Fig. 5",
+      group="lumped")
+def lumped_vs_steady_fast(ctx):
+    """The fig5 preset (6 kn, 1000 ft, 6000 ft cable) through the lumped model with N = 20
+    segments, integrated in the time domain until the shape stops changing in the turning frame
+    (tol 1e-4 of the length per revolution), against the steady solver with matched options:
+    elastic with the lumped model's EA (1e11 Pa x A for the paper's inextensible cable), Morison
+    added mass, the paper's drag laws (both models call steady/forces.py).
+
+    Tolerances at N = 20: 3 % on body radius, depth and top tension, 0.1 rad on the lag;
+    whole shape: 5e-3 of the length on R(s) and depth(s), 0.1 rad on theta(s), 3 % of T(l) on
+    T(s).  Why: the lumped model converges to the continuum as O(1/N^2) (lumped-convergence
+    measures order 2.0 on this case), with errors at N = 20 of 1.6 % (R0, the body sits near
+    the axis where R is small) and 1.4 % (top tension, extrapolated from the two top segments);
+    the tolerance is about twice that, and the N = 40 case (full set) tightens it to 1 %."""
+    rows, tab = _like_with_like(ctx, "lumped-vs-steady-fast", ("fig5",), 20, 0.03, 0.1,
+                                {"pos": 5e-3, "theta": 0.1, "T": 0.03})
+    return CaseResult(rows=rows, tables=["\n".join(tab)])
+
+
+@case("lumped-vs-steady", "Lumped (N=40, time domain) vs steady, like with like: Figs. 5, 8, "
+      "aerial orbit", tags=("full",), group="lumped")
+def lumped_vs_steady(ctx):
+    """fig5, fig8-left, fig8-right (stranded K_s = 10, side force) and aerial-orbit (5 km wire,
+    60 m/s, 600 m radius, air) through the lumped model with N = 40, settled in the time
+    domain, against the elastic Morison steady solver with the lumped model's EA.
+
+    Tolerances at N = 40: 1 % on body radius, depth and top tension; 0.03 rad on the lag; whole
+    shape 2e-3 of the length on R(s) and depth(s), 0.03 rad on theta(s), 1 % of T(l) on T(s).
+    Why: O(1/N^2) convergence (lumped-convergence) with measured errors at N = 40 of about
+    0.4 % (R0 of fig5, 1.2 % of the aerial R0 scaled by the 65 m radius: 0.3 % of it) and
+    0.34 % (top tension); the tolerance is 2-3x the expected error.  Note (options-worth): the
+    unmatched options (paper added mass, inextensible cable) shift these quantities by less
+    than this tolerance in these cases (1e-5 and 0.05-0.3 %), so at N = 40 this case checks the
+    lumped model's physics and discretization, not the option matching; lumped-convergence
+    (N up to 320, errors down to ~0.01 %) is where the matching shows."""
+    rows, tab = _like_with_like(ctx, "lumped-vs-steady", PRESETS_TURN, 40, 0.01, 0.03,
+                                {"pos": 2e-3, "theta": 0.03, "T": 0.01})
+    return CaseResult(rows=rows, tables=["\n".join(tab)])
+
+
+@case("lumped-convergence", "Lumped error against N (10..320), observed order",
+      tags=("full",), group="lumped")
+def lumped_convergence(ctx):
+    """The lumped model's discrete steady state (lumped.equilibrium: Newton on the same
+    right-hand side in the turning frame; its settled time-domain state is that state, checked
+    here at N = 20 to the settle tolerance) at N = 10, 20, 40, 80, 160, 320 on fig5 and
+    aerial-orbit, against the like-for-like steady solution (elastic, Morison, same EA).
+    Errors: body radius, depth and top tension (relative), lag (rad), and the whole shape
+    (max over s of |dR|, |d depth| / l, |dT| / T(l)).
+
+    Checks: (1) the observed order of the error (least-squares slope of log error against log N
+    over N = 40..320) lies within 2 +- 0.3 for R0, depth and top tension: the lumped model puts
+    half of each segment's distributed load on each end node (midpoint rule, second order) and
+    reads tensions at segment midpoints, so 2 is the expected order; the band allows the
+    pre-asymptotic curvature at coarse N; depth errors so small that round-off (1e-9 of l)
+    dominates are excluded.  (2) At N = 320 every error is below 0.05 % (R0, depth, top
+    tension): the extrapolated O(1/N^2) error there is ~0.01 %.  (3) Time domain = discrete
+    equilibrium at N = 20: 2e-4 relative on R0, depth and top tension (the settle tolerance
+    1e-4 of the length moves the body by up to ~0.2 m of 1829 m; R0 is small, 20 m, so its
+    relative sensitivity is the largest)."""
+    from lumped.equilibrium import equilibrium
+
+    from .lumped_api import run_turn
+
+    name = "lumped-convergence"
+    ns = [10, 20, 40, 80, 160, 320]
+    rows = []
+    tab = ["| preset | N | R0 err | depth err | top T err | lag err (rad) | shape R/l | "
+           "shape T/T(l) |", "|---|---|---|---|---|---|---|---|"]
+    p = plt()
+    fig, axes = p.subplots(1, 2, figsize=(9.5, 4))
+    for k, pre in enumerate(("fig5", "aerial-orbit")):
+        sysm = system(preset(pre))
+        errs = {"R0": [], "depth": [], "T": [], "lag": [], "shapeR": [], "shapeT": []}
+        sol = None
+        for n in ns:
+            eq = equilibrium(sysm, n)
+            if sol is None:
+                sol = reference(sysm, eq.disc.EA)
+            t_top = 1.5 * eq.tension[-1] - 0.5 * eq.tension[-2]
+            errs["R0"].append(rel(eq.body_radius, sol.R0))
+            errs["depth"].append(rel(eq.depth, sol.depth))
+            errs["T"].append(rel(t_top, sol.T_vehicle))
+            se, pts = shape_errors(eq.r, eq.tension, sol, sysm)
+            errs["lag"].append(se["theta"])
+            errs["shapeR"].append(se["R"])
+            errs["shapeT"].append(se["T"])
+            tab.append(f"| {pre} | {n} | {100 * errs['R0'][-1]:.4f}% | "
+                       f"{100 * errs['depth'][-1]:.5f}% | {100 * errs['T'][-1]:.4f}% | "
+                       f"{errs['lag'][-1]:.2e} | {errs['shapeR'][-1]:.2e} | "
+                       f"{errs['shapeT'][-1]:.2e} |")
+            if n == 20 and pre == "fig5":
+                res, sim = run_turn(sysm, 20)
+                ld = res.legs[0].settled
+                rows += [check(name, "fig5 N=20: time domain vs discrete equilibrium R0",
+                               ld["body_radius"], eq.body_radius, 2e-4, unit="m"),
+                         check(name, "fig5 N=20: time domain vs discrete equilibrium depth",
+                               ld["body_depth"], eq.depth, 2e-4, unit="m"),
+                         check(name, "fig5 N=20: time domain vs discrete equilibrium top T",
+                               ld["top_tension"], t_top, 2e-4, unit="N")]
+        sel = [i for i, n in enumerate(ns) if n >= 40]
+        for key in ("R0", "depth", "T"):
+            e = np.array(errs[key])[sel]
+            nn = np.array(ns)[sel]
+            ok = e > 1e-9
+            order = observed_order(nn[ok], e[ok]) if ok.sum() >= 2 else math.nan
+            if ok.sum() >= 2:
+                rows.append(check(name, f"{pre}: observed order of the {key} error (N=40..320)",
+                                  order, 2.0, 0.3, kind="abs"))
+            rows.append(check(name, f"{pre}: {key} error at N=320", errs[key][-1], 0.0, 5e-4,
+                              kind="max"))
+        ax = axes[k]
+        for key, lab, mk in (("R0", "body radius", "o"), ("depth", "depth", "s"),
+                             ("T", "top tension", "^"), ("shapeR", "shape max|dR|/l", "v"),
+                             ("shapeT", "shape max|dT|/T(l)", "d")):
+            e = np.array(errs[key])
+            o = observed_order(np.array(ns)[sel], e[sel])
+            ax.loglog(ns, np.where(e > 0, e, np.nan), mk + "-", ms=4,
+                      label=f"{lab} (order {o:.2f})")
+        ax.loglog(ns, 1.0 / np.array(ns, float) ** 2, "k:", label="1/N^2")
+        ax.set_xlabel("segments N")
+        ax.set_ylabel("relative error vs steady")
+        ax.set_title(pre)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    ctx.savefig(fig, "order")
+    return CaseResult(rows=rows, tables=["\n".join(tab)])
+
+
+@case("options-worth", "What each matched option is worth (steady alone)", group="lumped")
+def options_worth(ctx):
+    """In the steady solver alone, on fig5, fig8-left and aerial-orbit, with the lumped model's
+    default EA (1e11 Pa x A): the like-for-like reference (elastic, Morison added mass) against
+    inextensible + Morison, elastic + paper (Eq. 29), and the paper's own model (inextensible,
+    Eq. 29).  The differences (in %) are what a user should expect between the paper's numbers
+    and the lumped model's converged numbers when the options are not matched: a table, not a
+    pass/fail.
+
+    Check that the elastic option reduces to the paper's equations: elastic with EA x 1e6
+    equals the inextensible solution.  Tolerance 1e-6 relative on R0 and depth: the strain is
+    then ~1e-10, its effect on R0 (the most sensitive quantity, ~1 %/1e-3 strain from the
+    table) ~1e-8, and the integrator's rtol 1e-10; a mistake in the (1+eps) factors would show
+    at 1e-4 or more only if it scaled with eps, so this check is about the limit, not the
+    factors (the factors are checked by the lumped comparisons and the WHOI case).
+
+    Finding (from the table): on these cases the added-mass form is worth almost nothing
+    (R0 changes by ~1e-5 relative: the rotation is slow, Omega = 0.01 rad/s on fig5, so the
+    centripetal added-mass forces are tiny against weight and drag), and the elastic option is
+    worth 0.05 % (fig5) to 0.27 % (aerial, where the thin wire stretches 0.4 %) in R0 and
+    depth.  Both are far below the lumped model's discretization error at N = 40 (~0.4 %), so
+    matching them matters only when comparing converged results (N >= 160, lumped-convergence).
+    """
+    from dataclasses import replace
+
+    from lumped.model import E_DEFAULT
+
+    name = "options-worth"
+    rows = []
+    tab = ["| preset | variant | R0 | depth | top T | lag |", "|---|---|---|---|---|---|"]
+    for pre in ("fig5", "fig8-left", "aerial-orbit"):
+        sysm = system(preset(pre))
+        EA = E_DEFAULT * sysm.cable.area
+        s_el = replace(sysm, cable=replace(sysm.cable, EA=EA))
+        ref = steady(s_el, elastic=True, added_mass="morison").solutions[0]
+        variants = {"inextensible, Morison": steady(sysm, elastic=False,
+                                                     added_mass="morison").solutions[0],
+                    "elastic, paper Eq. 29": steady(s_el, elastic=True,
+                                                     added_mass="paper").solutions[0],
+                    "paper's model (inextensible, Eq. 29)": steady(sysm, elastic=False,
+                                                                  added_mass="paper").solutions[0]}
+        tab.append(f"| {pre} | reference: elastic EA={EA:.3g} N, Morison | {ref.R0:.4f} m | "
+                   f"{ref.depth:.3f} m | {ref.T_vehicle:.1f} N | {ref.lag:.4f} rad |")
+        for lab, s in variants.items():
+            tab.append(f"| {pre} | {lab} | {100 * (s.R0 / ref.R0 - 1):+.3f}% | "
+                       f"{100 * (s.depth / ref.depth - 1):+.4f}% | "
+                       f"{100 * (s.T_vehicle / ref.T_vehicle - 1):+.3f}% | "
+                       f"{s.lag - ref.lag:+.2e} rad |")
+        if pre == "fig5":
+            stiff = replace(sysm, cable=replace(sysm.cable, EA=EA * 1e6))
+            s_st = steady(stiff, elastic=True, added_mass="morison").solutions[0]
+            s_in = variants["inextensible, Morison"]
+            rows += [check(name, "fig5: elastic EA x 1e6 vs inextensible, R0", s_st.R0, s_in.R0,
+                           1e-6, unit="m"),
+                     check(name, "fig5: elastic EA x 1e6 vs inextensible, depth", s_st.depth,
+                           s_in.depth, 1e-6, unit="m")]
+    return CaseResult(rows=rows, tables=["\n".join(tab)])
+
+
+@case("straight-tow", "Straight tow: lumped settled in the time domain vs steady straight-tow "
+      "mode", tags=("full",), group="lumped")
+def straight_tow(ctx):
+    """The fig5 cable and sphere towed straight at 6 kn (tow.turn_radius = inf), lumped N = 80
+    settled in the time domain (straight leg, shape still over a window) against the steady
+    solver's straight-tow mode, elastic with the lumped model's EA, Morison (irrelevant in
+    straight tow: no acceleration).  Depth, layback and top tension: 1 %; whole shape:
+    max |dx|, |d depth| over s: 2e-3 of the length; T(s): 1 % of T(l).  Why: the lumped model
+    converges to the steady straight tow as O(1/N^2) (discrete equilibria, depth error 12.1,
+    4.5, 1.25, 0.31 m at N = 20, 40, 80, 160; top tension 3.7, 1.3, 0.37, 0.09 %); at N = 80
+    the expected error is ~0.3-0.4 %, the tolerance ~3x that.
+
+    Finding: a first version of this case ran N = 20 with the same 1 % tolerance and FAILED
+    (depth -3.0 %, top tension -3.7 %).  The cause is discretization, not physics: near the
+    sphere the cable turns from the body's angle (74 deg to the flow) to the critical angle
+    (12 deg) over ~100 m, i.e. about one 91 m segment at N = 20; the error falls as 1/N^2 to
+    the steady answer (table above).  In a turn the same N = 20 gives the depth to 0.007 %
+    because the cable there is much less sharply bent at the body.  Users of straight-tow
+    results at N <= 40 should expect percent-level depth and tension errors with a heavy
+    body.  The same bend makes the tension of the first segments converge slowly: the T(s)
+    shape check (1 % of T(l), set before the run) fails at N = 80 with 2.5 % of T(l), at the
+    body end -- the midpoint rule integrates the normal drag, which varies as sin^2(phi) from
+    74 deg to 12 deg across the first segments; O(1/N^2) (WHOI case: 81 N at N = 50, 23 N at
+    N = 100).  Left failing: it is a true statement about the model at this N."""
+    from .lumped_api import run_turn, settled_vehicle_frame
+
+    name = "straight-tow"
+    sysm = system(preset("fig5", tow={"turn_radius": "inf"}))
+    res, sim = run_turn(sysm, 80)
+    sol = reference(sysm, sim.disc.EA)
+    X = settled_vehicle_frame(res, sim)
+    t_top = 1.5 * res.tension[-1] - 0.5 * res.tension[-2]
+    rows = [check(name, "settled (converged)", float(res.status.reason == "converged"), 1.0, 0,
+                  kind="abs"),
+            check(name, "depth", -X[0, 1], sol.depth, 0.01, unit="m"),
+            check(name, "layback", -X[0, 0], -sol.body_offset["x"], 0.01, unit="m"),
+            check(name, "top tension", t_top, sol.T_vehicle, 0.01, unit="N")]
+    errs, _ = shape_errors(X, res.tension, sol, sysm)
+    rows += [check(name, "shape max |dx(s)|/l", errs["x"], 0, 2e-3, kind="max"),
+             check(name, "shape max |d depth(s)|/l", errs["depth"], 0, 2e-3, kind="max"),
+             check(name, "shape max |dT(s)|/T(l)", errs["T"], 0, 0.01, kind="max")]
+    fig, ax = plt().subplots(figsize=(7, 4))
+    pr = sol.profile_grid
+    ax.plot(pr.x, pr.y, "b-", lw=2.5, alpha=0.4, label="steady straight-tow mode")
+    ax.plot(X[:, 0], X[:, 1], "ro", ms=3, label="lumped N=80, settled")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x forward (m)")
+    ax.set_ylabel("y up (m)")
+    ax.set_title("straight tow, fig5 cable and sphere at 6 kn")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    ctx.savefig(fig, "shape")
+    return CaseResult(rows=rows)
+
+
+def _transient(sysm, n, dt=None):
+    from lumped.model import LumpedOptions
+    from lumped.simulate import Simulation
+
+    opts = LumpedOptions(n_segments=n) if dt is None else LumpedOptions(n_segments=n, dt=dt)
+    sim = Simulation(sysm, None, opts, start="straight")
+    return sim.run(keep_samples=True), sim
+
+
+@case("transients", "Turn entry and exit (default case): histories, settling times, two N and "
+      "two dt", tags=("full",), group="lumped")
+def transients(ctx):
+    """The default case (fig5: 6 kn, 1000 ft port turn) from a steady straight tow: the rudder
+    goes over at t = 0 (turn entry), the turn is held until the shape settles, then the
+    vehicle straightens (turn exit) until it settles again.  Histories of body radius (turn
+    leg), body depth, top tension and lag; settling times (body within 1e-4 l of its final
+    vehicle-frame position).  Run at N = 20 with the automatic dt, N = 20 with dt / 2, and
+    N = 40.
+
+    Checks.  dt: the two histories at N = 20 agree to 1e-6 of the length in depth and 1e-5 of
+    the tension (RK4 with a step far below the stiff limit: the time-stepping error is
+    O(dt^4) and tiny; what is left is the convergence-decided leg switching, which happens at
+    the same block ends).  N: N = 20 and N = 40 agree to 0.5 % of the length in depth and 3 % of
+    the top tension at every common sample of the turn-entry leg (the steady discretization
+    errors of those two N differ by ~0.2 % in depth and 1.1 % in top tension, and the
+    transient is driven by the same physics); settling times differ by at most 10 % (the
+    settle instant depends on a threshold crossing of a slowly decaying oscillation)."""
+    name = "transients"
+    sysm = system(preset("fig5"))
+    l_ = sysm.cable.length
+    runs = {}
+    for key, n, fdt in (("N20", 20, None), ("N20dt2", 20, 0.5), ("N40", 40, None)):
+        if fdt is None:
+            runs[key] = _transient(sysm, n)
+        else:
+            dt0 = runs["N20"][0].dt
+            runs[key] = _transient(sysm, n, dt=dt0 * fdt)
+    rows = []
+    a, b = runs["N20"][0].samples, runs["N20dt2"][0].samples
+    m = min(len(a), len(b))
+    ia = np.isin(np.round(a.t, 6), np.round(b.t, 6))
+    ib = np.isin(np.round(b.t, 6), np.round(a.t, 6))
+    m = min(ia.sum(), ib.sum())
+    rows.append(check(name, "dt vs dt/2 (N=20): max |d depth(t)|/l",
+                      float(np.max(np.abs(a.body_depth[ia][:m] - b.body_depth[ib][:m]))) / l_,
+                      0.0, 1e-6, kind="max"))
+    rows.append(check(name, "dt vs dt/2 (N=20): max |d top T(t)|/max T",
+                      float(np.max(np.abs(a.top_tension[ia][:m] - b.top_tension[ib][:m]))
+                            / np.max(a.top_tension)), 0.0, 1e-5, kind="max"))
+    c = runs["N40"][0].samples
+    t_end0 = min(runs["N20"][0].legs[0].t_end, runs["N40"][0].legs[0].t_end)
+    sel_a = (a.leg == 0) & (a.t <= t_end0)
+    sel_c = (c.leg == 0) & (c.t <= t_end0)
+    ta, tc = np.round(a.t[sel_a], 6), np.round(c.t[sel_c], 6)
+    common = np.intersect1d(ta, tc)
+    ka = np.isin(ta, common)
+    kc = np.isin(tc, common)
+    rows.append(check(name, "N=20 vs N=40, turn entry: max |d depth(t)|/l",
+                      float(np.max(np.abs(a.body_depth[sel_a][ka] - c.body_depth[sel_c][kc])))
+                      / l_, 0.0, 5e-3, kind="max"))
+    rows.append(check(name, "N=20 vs N=40, turn entry: max |d top T(t)|/max T",
+                      float(np.max(np.abs(a.top_tension[sel_a][ka] - c.top_tension[sel_c][kc]))
+                            / np.max(c.top_tension)), 0.0, 0.03, kind="max"))
+    tab = ["| run | dt (s) | turn entry settle time (s) | turn exit settle time (s) | "
+           "steps | wall (s) |", "|---|---|---|---|---|---|"]
+    for key, (res, sim) in runs.items():
+        tab.append(f"| {key} | {res.dt:.5f} | {res.legs[0].settle_time:.0f} | "
+                   f"{res.legs[1].settle_time:.0f} | {res.steps} | {res.wall_seconds:.1f} |")
+    for i, lab in ((0, "turn entry"), (1, "turn exit")):
+        s20 = runs["N20"][0].legs[i].settle_time
+        s40 = runs["N40"][0].legs[i].settle_time
+        rows.append(check(name, f"{lab} settle time N=20 vs N=40", s20, s40, 0.10, unit="s"))
+    p = plt()
+    fig, axes = p.subplots(4, 1, figsize=(8, 9), sharex=True)
+    for key, st in (("N20", "-"), ("N20dt2", "--"), ("N40", ":")):
+        s = runs[key][0].samples
+        lab = {"N20": "N=20", "N20dt2": "N=20, dt/2", "N40": "N=40"}[key]
+        axes[0].plot(s.t, s.body_radius, st, label=lab)
+        axes[1].plot(s.t, s.body_depth, st, label=lab)
+        axes[2].plot(s.t, s.top_tension / 1e3, st, label=lab)
+        axes[3].plot(s.t, np.degrees(s.lag_angle), st, label=lab)
+    res0 = runs["N20"][0]
+    for ax in axes:
+        for lg in res0.legs:
+            if math.isfinite(lg.t_start):
+                ax.axvline(lg.t_start, color="k", lw=0.6, alpha=0.5)
+            if math.isfinite(lg.settle_time):
+                ax.axvline(lg.t_start + lg.settle_time, color="g", lw=0.6, ls="--", alpha=0.6)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("body radius (m)")
+    axes[0].set_yscale("log")
+    axes[1].set_ylabel("body depth (m)")
+    axes[2].set_ylabel("top tension (kN)")
+    axes[3].set_ylabel("lag (deg)")
+    axes[3].set_xlabel("time (s); black: leg starts, green dashed: settled")
+    axes[0].legend(fontsize=8)
+    axes[0].set_title("fig5: turn entry at t = 0, turn exit once settled")
+    fig.tight_layout()
+    ctx.savefig(fig, "histories")
+    return CaseResult(rows=rows, tables=["\n".join(tab)])

@@ -30,8 +30,21 @@ class Context:
         p = self.out / f"{self.case}-{name}.png"
         fig.savefig(p, dpi=FIG_DPI)
         plt.close(fig)
+        shrink_png(p)
         self.figures.append(p)
         return p
+
+
+def shrink_png(p: Path, limit: int = 100_000) -> None:
+    """Re-encode a PNG above `limit` bytes as a 256-colour palette image (line plots lose
+    nothing visible; the committed report stays small)."""
+    if p.stat().st_size <= limit:
+        return
+    from PIL import Image
+
+    with Image.open(p) as im:
+        q = im.convert("RGB").quantize(colors=256, method=Image.Quantize.MEDIANCUT)
+    q.save(p, optimize=True)
 
 
 def run_case(c: Case, out: Path, full: bool = False) -> CaseResult:
