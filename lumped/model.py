@@ -4,10 +4,14 @@ parameter vector built from a steady.model.System.
 Defaults (and why):
 
 * ``n_segments = 40``.  The lumped model's settled shape differs from the continuum (elastic
-  steady solver) by O(1/N^2) (midpoint lumping of distributed loads; tests/test_lumped_steady.py
-  shows the error falling with N); at N = 40 the settled body radius, depth and top tension of
-  the paper's Fig. 5 case are within about 0.1 % of the continuum, well under the percent-level
-  differences the paper's figures resolve, while a run to convergence stays a few seconds.
+  steady solver, Morison added mass, same EA) by O(1/N^2): midpoint lumping of distributed
+  loads (tests/test_lumped_steady.py shows the error falling 4x per doubling).  Measured on
+  the paper's Fig. 5 case at N = 20 / 40: steady turn body radius 1.8 / 0.64 %, top tension
+  1.4 / 0.34 %, depth 0.007 / 0.0015 %, lag 1.3 / 0.34 %; straight tow depth 3.0 / 1.1 %
+  (the sharp bend of the straight-towed cable within tens of metres of the body is under-
+  resolved by 46 m segments).  40 keeps the turn, which the paper is about, within 1 % and
+  the default run (turn entry to convergence and exit, ~12000 s simulated) near 20 s wall;
+  the cost grows as N^2 (N nodes and dt ~ 1/N).  Raise N for the straight-tow depth.
 * ``EA``: the cable's EA; for the paper's inextensible cable a stiff-but-finite default
   ``E A`` with ``E = 1e11 Pa`` (steel wire rope's effective modulus, about half of steel's
   2e11 Pa, on the full area ``pi d^2 / 4``).  Static stretch is then ``T / EA`` ~ 1e-4 for the

@@ -103,3 +103,38 @@ def test_mirror_symmetry_turn_direction_and_lay():
     xl, _ = run("port", "left")
     xr, _ = run("port", "right")
     assert np.max(np.abs(xl - xr)) > 1e-3
+
+
+def _preset_turn(name, n):
+    sysm = build_system({"preset": name}).system
+    sim = Simulation(sysm, [Leg(kind="turn", radius=sysm.tow.turn_radius,
+                                direction=sysm.tow.turn, until="converged")],
+                     LumpedOptions(n_segments=n, output_interval=0.5, max_time=20000.0),
+                     start="turn")
+    res = sim.run(keep_samples=False)
+    assert res.status.reason == "converged", res.status
+    return res.legs[0].diff_percent
+
+
+def test_aerial_orbit_settles_to_steady_turn():
+    """Aerial (air, 5000 m wire at 60 m/s on 600 m, 40 kg drogue, default EA = 1e11 Pa x A):
+    the same model in air.  Measured errors at N = 10, 20 (percent): body radius 9.3, 2.0;
+    top tension -4.8, -1.2: second order (ratios 4-5 here, not yet asymptotic on 500 m and
+    250 m segments).  Asserted: ratio > 3 and N = 20 within 3 %."""
+    e10, e20 = _preset_turn("aerial-orbit", 10), _preset_turn("aerial-orbit", 20)
+    for k in ("body_radius", "top_tension", "lag_angle"):
+        assert abs(e10[k]) / abs(e20[k]) > 3.0, (k, e10[k], e20[k])
+        assert abs(e20[k]) < 3.0
+
+
+@pytest.mark.slow
+def test_paper_fig5_turn_settles_to_steady_turn():
+    """The paper's Fig. 5 case (6000 ft, 6 kn, 1000 ft radius, Reynolds-number drag laws),
+    from its steady turn: measured errors at N = 20, 40 (percent) body radius 1.84, 0.64;
+    top tension -1.39, -0.34; depth 0.0066, 0.0015.  Asserted: each falls by > 2.5 from 20 to 40
+    (second order, pre-asymptotic for the radius: the body's 20 m radius is resolved by 46 m
+    segments at N = 40) and N = 40 within 1 %."""
+    e20, e40 = _preset_turn("fig5", 20), _preset_turn("fig5", 40)
+    for k in ("body_radius", "top_tension", "body_depth", "lag_angle"):
+        assert abs(e20[k]) / abs(e40[k]) > 2.5, (k, e20[k], e40[k])
+        assert abs(e40[k]) < 1.0
