@@ -139,6 +139,17 @@ def vehicle_state(pieces, table, y0, t, out):
 
 
 @njit
+def path_eval(pieces, table, y0, ts, out, kappa, leg):
+    """Vehicle states (k, 10) as :func:`vehicle_state`, path curvature (1/m) and leg index at
+    each of the times ts (s)."""
+    for i in range(ts.shape[0]):
+        vehicle_state(pieces, table, y0, ts[i], out[i])
+        j = find_piece(pieces, ts[i])
+        kappa[i] = pieces[j, P_K0] + pieces[j, P_DK] * (ts[i] - pieces[j, P_T0])
+        leg[i] = int(pieces[j, P_LEG])
+
+
+@njit
 def _build_table(pc, ntab, dtab, gx, gw, out):
     """Positions (x, z) at tau = k dtab, k = 0..ntab-1, by chaining 5-point Gauss-Legendre."""
     x = pc[P_X0]

@@ -41,7 +41,7 @@ from towline.errors import InputError, SolverError
 
 from . import kernel as K
 from .model import DEFAULT_MAX_TIME, LumpedOptions, discretize
-from .path import P_LEG, P_T0, Leg, Path, default_legs
+from .path import P_LEG, P_T0, Leg, Path, default_legs, path_eval
 from .stream import RunMeta, RunStatus, SampleBlock, SampleSink, concat_blocks
 from .steady_link import rigid_velocities, steady_solution, vehicle_frame_to_inertial
 
@@ -404,34 +404,32 @@ class Simulation:
     def _make_block(self, steps, rr, vv, tt) -> SampleBlock:
         k = len(steps)
         t = self.t_origin + steps.astype(np.float64) * self.dt
-        vp = np.zeros((k, 3))
-        vvel = np.zeros((k, 3))
-        head = np.zeros(k)
+        st = np.empty((k, 10))
+        kap = np.empty(k)
+        leg = np.empty(k, dtype=np.int64)
+        path_eval(self.path.pieces, self.path.table, self.path.y0, t, st, kap, leg)
+        vp = st[:, 0:3].copy()
+        head = st[:, 9].copy()
         br = np.full(k, np.nan)
         lag = np.full(k, np.nan)
-        leg = np.zeros(k, dtype=np.int64)
-        for i in range(k):
-            vs = self.path.state(t[i])
-            vp[i] = vs[0:3]
-            vvel[i] = vs[3:6]
-            head[i] = vs[9]
-            leg[i] = self.path.leg_at(t[i])
-            kap = self.path.curvature_at(t[i])
-            if kap != 0.0:
-                h = vs[9]
-                c = vs[0:3] + np.array([-math.sin(h), 0.0, -math.cos(h)]) / kap
-                db = rr[i, 0] - c
-                br[i] = math.hypot(db[0], db[2])
-                # the paper's theta(l): angle about the centre from the body to the vehicle,
-                # summed node to node along the cable (so it may exceed pi)
-                dn = rr[i, :, :] - c[None, :]
-                th = np.arctan2(-dn[:, 2], dn[:, 0])
-                lag[i] = math.copysign(1.0, kap) * float(np.sum(_wrap(np.diff(th))))
+        turn = kap != 0.0
+        if np.any(turn):
+            h = head[turn]
+            kt = kap[turn]
+            c = vp[turn].copy()
+            c[:, 0] -= np.sin(h) / kt
+            c[:, 2] -= np.cos(h) / kt
+            dn = rr[turn] - c[:, None, :]
+            br[turn] = np.hypot(dn[:, 0, 0], dn[:, 0, 2])
+            # the paper's theta(l): angle about the centre from the body to the vehicle, summed
+            # node to node along the cable (so it may exceed pi)
+            th = np.arctan2(-dn[:, :, 2], dn[:, :, 0])
+            lag[turn] = np.sign(kt) * np.sum(_wrap(np.diff(th, axis=1)), axis=1)
         depth = vp[:, 1] - rr[:, 0, 1]
         return SampleBlock(t=t, r=rr.copy(), v=vv.copy(), tension=tt.copy(), vehicle_pos=vp,
-                           vehicle_vel=vvel, vehicle_heading=head, body_radius=br,
-                           body_depth=depth, top_tension=tt[:, -1].copy(), lag_angle=lag,
-                           convergence=np.full(k, np.nan), leg=leg)
+                           vehicle_vel=st[:, 3:6].copy(), vehicle_heading=head,
+                           body_radius=br, body_depth=depth, top_tension=tt[:, -1].copy(),
+                           lag_angle=lag, convergence=np.full(k, np.nan), leg=leg)
 
     def _vehicle_frame(self, r, vp, h):
         d = r - vp[None, :]
@@ -454,11 +452,12 @@ class Simulation:
     def _update(self, blk: SampleBlock, steps: np.ndarray):
         """History and convergence measure, per sample."""
         L = self.length
+        he = self.k_out * self._hist_every(self.cur_leg)
         for i in range(len(blk)):
             li = int(blk.leg[i])
             if li != self.cur_leg:
                 self._leg_changed(li, float(blk.t[i]))
-            he = self.k_out * self._hist_every(li)
+                he = self.k_out * self._hist_every(li)
             if steps[i] % he == 0:
                 h = self.hist
                 X = self._vehicle_frame(blk.r[i], blk.vehicle_pos[i], blk.vehicle_heading[i])
