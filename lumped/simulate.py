@@ -619,8 +619,8 @@ class Simulation:
                     n_left = int(math.floor((t_stop - self.t_origin) / self.dt + 1e-9)) - self.step
                     if n_left <= 0:
                         if math.isinf(self.path.t_end) or self.path.t_end > o.max_time:
-                            message = (f"reached max_time = {o.max_time:g} s before the leg "
-                                       f"{self.cur_leg} converged")
+                            message = (f"reached max_time = {o.max_time:g} s before leg "
+                                       f"{self.cur_leg + 1} converged")
                         break
                     nsteps = min(self.block_steps - self.step % self.block_steps, n_left)
                     code, done, ns = K.run_block(self.r, self.v, self.t_origin, self.step,
@@ -655,7 +655,7 @@ class Simulation:
                             if self.cur_leg == len(self.path.legs) - 1:
                                 lr.t_end = t_now
                                 reason = "converged"
-                                message = (f"leg {self.cur_leg} ({lg.kind}) converged at "
+                                message = (f"leg {self.cur_leg + 1} ({lg.kind}) converged at "
                                            f"t = {t_now:.6g} s")
                                 break
                     if progress is not None:
