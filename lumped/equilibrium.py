@@ -50,7 +50,7 @@ from towline.errors import InputError, SolverError
 from towline.jit import njit
 
 from . import kernel as K
-from .implicit import acc_jacobians, block_factor, block_solve, soft_params
+from .implicit import acc_jacobians, arc_update, block_factor, block_solve, soft_params
 from .kernel import rhs
 from .model import LumpedOptions, discretize
 
@@ -107,43 +107,6 @@ def _norm(g):
         for a in range(3):
             s += g[i, a] * g[i, a]
     return math.sqrt(s)
-
-
-@njit
-def arc_update(r0, dx, lam, r):
-    """r = r0 + lam dx to first order, built segment by segment from the vehicle (node N,
-    fixed) down: each segment takes the direction of its updated chord and the length
-    |r0_{j+1} - r0_j| + lam tau . (dx_{j+1} - dx_j) (the linearized stretch).  A plain
-    r0 + lam dx turns a transverse move delta of a node into a stretch delta^2 / (2 L0) that
-    the axial stiffness EA / L0 multiplies into a huge spurious tension (the geometric
-    nonlinearity of a stiff cable); this update moves nodes along arcs instead, so Newton's
-    quadratic convergence is kept (the difference is O(dx^2)) and its reach is much larger."""
-    n = r0.shape[0] - 1
-    for a in range(3):
-        r[n, a] = r0[n, a]
-    for j in range(n - 1, -1, -1):
-        ex = 0.0
-        ey = 0.0
-        ez = 0.0
-        if j + 1 < n:
-            ex = dx[j + 1, 0]
-            ey = dx[j + 1, 1]
-            ez = dx[j + 1, 2]
-        ddx = lam * (ex - dx[j, 0])
-        ddy = lam * (ey - dx[j, 1])
-        ddz = lam * (ez - dx[j, 2])
-        ox = r0[j + 1, 0] - r0[j, 0]
-        oy = r0[j + 1, 1] - r0[j, 1]
-        oz = r0[j + 1, 2] - r0[j, 2]
-        lo_ = math.sqrt(ox * ox + oy * oy + oz * oz)
-        ln = lo_ + (ox * ddx + oy * ddy + oz * ddz) / lo_
-        cx = ox + ddx
-        cy = oy + ddy
-        cz = oz + ddz
-        f = ln / math.sqrt(cx * cx + cy * cy + cz * cz)
-        r[j, 0] = r[j + 1, 0] - f * cx
-        r[j, 1] = r[j + 1, 1] - f * cy
-        r[j, 2] = r[j + 1, 2] - f * cz
 
 
 @njit

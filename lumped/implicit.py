@@ -140,6 +140,43 @@ def block_matvec(lo, di, up, x, out):
             out[i, a] = acc
 
 
+@njit
+def arc_update(r0, dx, lam, r):
+    """r = r0 + lam dx to first order, built segment by segment from the vehicle (node N,
+    fixed) down: each segment takes the direction of its updated chord and the length
+    |r0_{j+1} - r0_j| + lam tau . (dx_{j+1} - dx_j) (the linearized stretch).  A plain
+    r0 + lam dx turns a transverse move delta of a node into a stretch delta^2 / (2 L0) that
+    the axial stiffness EA / L0 multiplies into a huge spurious tension (the geometric
+    nonlinearity of a stiff cable); this update moves nodes along arcs instead, so Newton's
+    quadratic convergence is kept (the difference is O(dx^2)) and its reach is much larger."""
+    n = r0.shape[0] - 1
+    for a in range(3):
+        r[n, a] = r0[n, a]
+    for j in range(n - 1, -1, -1):
+        ex = 0.0
+        ey = 0.0
+        ez = 0.0
+        if j + 1 < n:
+            ex = dx[j + 1, 0]
+            ey = dx[j + 1, 1]
+            ez = dx[j + 1, 2]
+        ddx = lam * (ex - dx[j, 0])
+        ddy = lam * (ey - dx[j, 1])
+        ddz = lam * (ez - dx[j, 2])
+        ox = r0[j + 1, 0] - r0[j, 0]
+        oy = r0[j + 1, 1] - r0[j, 1]
+        oz = r0[j + 1, 2] - r0[j, 2]
+        lo_ = math.sqrt(ox * ox + oy * oy + oz * oz)
+        ln = lo_ + (ox * ddx + oy * ddy + oz * ddz) / lo_
+        cx = ox + ddx
+        cy = oy + ddy
+        cz = oz + ddz
+        f = ln / math.sqrt(cx * cx + cy * cy + cz * cz)
+        r[j, 0] = r[j + 1, 0] - f * cx
+        r[j, 1] = r[j + 1, 1] - f * cy
+        r[j, 2] = r[j + 1, 2] - f * cz
+
+
 # ----------------------------------------------------------------------------- Jacobians
 @njit
 def fd_jacobians(r, v, prm, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, with_v):
@@ -264,8 +301,8 @@ def tension_blocks(r, v, prm, kr, kv):
 
 
 @njit
-def acc_jacobians(r, v, prm, psoft, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, with_v,
-                  rigid, omega):
+def soft_jacobians(r, v, prm, psoft, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, with_v,
+                   rigid, omega):
     """Block-tridiagonal Jacobians of the rhs accelerations of nodes 0..N-1 at (r, v):
     A_r = d acc / d r (1/s^2) and, if with_v, A_v = d acc / d v (1/s).
 
@@ -275,7 +312,10 @@ def acc_jacobians(r, v, prm, psoft, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, wi
     tension (9 rhs evaluations; 9 more for A_v), so the finite-difference error scales with the
     soft loads, not with EA (a plain difference of the full rhs has errors ~1e-7 of EA/L0,
     which the condition number ~ (EA/T) N^2 of a stiff cable amplifies beyond use).  Then
-    A = M^-1 (dQ + dF_tension).  acc0: rhs(r, v, prm) evaluated.
+    A = M^-1 (dQ + dF_tension).  acc0: rhs(r, v, prm) evaluated.  This function writes the
+    soft blocks in FORCE units (dQ for A_r; M d acc_soft / d v for A_v); ``assemble`` adds the
+    analytic tension blocks at the current state and applies M^-1 (cheap, O(N), so a stepper
+    refreshes it every step and keeps the soft part, which changes slowly).
 
     rigid: velocities follow the positions rigidly (v_i = Omega J x (r_i - c), so d v_i / d r_i
     = Omega [J x]): A_r is then the total derivative used by the steady state and the
@@ -358,6 +398,38 @@ def acc_jacobians(r, v, prm, psoft, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, wi
                                 up_v[j, a, k] = dq
                             else:
                                 lo_v[j, a, k] = dq
+    if with_v:
+        tmp = np.empty((3, 3))
+        for i in range(n):
+            for mat in (lo_v, di_v, up_v):
+                for a in range(3):
+                    for b in range(3):
+                        tmp[a, b] = (m0[i, a, 0] * mat[i, 0, b] + m0[i, a, 1] * mat[i, 1, b]
+                                     + m0[i, a, 2] * mat[i, 2, b])
+                for a in range(3):
+                    for b in range(3):
+                        mat[i, a, b] = tmp[a, b]
+
+
+@njit
+def assemble(r, v, prm, s_lo_r, s_di_r, s_up_r, s_lo_v, s_di_v, s_up_v, lo_r, di_r, up_r,
+             lo_v, di_v, up_v, with_v, rigid, omega):
+    """A_r (and A_v) = M(r)^-1 (soft force blocks + analytic tension blocks at (r, v))."""
+    n = r.shape[0] - 1
+    m0 = np.empty((n, 3, 3))
+    minv = np.empty((n, 3, 3))
+    mass_blocks(r, prm, m0)
+    for i in range(n):
+        inv3(m0[i], minv[i])
+        for a in range(3):
+            for b in range(3):
+                lo_r[i, a, b] = s_lo_r[i, a, b]
+                di_r[i, a, b] = s_di_r[i, a, b]
+                up_r[i, a, b] = s_up_r[i, a, b]
+                if with_v:
+                    lo_v[i, a, b] = s_lo_v[i, a, b]
+                    di_v[i, a, b] = s_di_v[i, a, b]
+                    up_v[i, a, b] = s_up_v[i, a, b]
     # --- analytic tension part, in force units, then M^-1 on every block row
     kr = np.empty((n, 3, 3))
     kv = np.empty((n, 3, 3))
@@ -381,21 +453,34 @@ def acc_jacobians(r, v, prm, psoft, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, wi
                     di_r[j + 1, a, b] -= x
                 if with_v:
                     y = kv[j, a, b]
-                    # A_v soft part is already in acceleration units: add M^-1 y below
-                    kv[j, a, b] = y
+                    di_v[j, a, b] -= y
+                    if j + 1 < n:
+                        up_v[j, a, b] += y
+                        lo_v[j + 1, a, b] += y
+                        di_v[j + 1, a, b] -= y
     tmp = np.empty((3, 3))
     for i in range(n):
-        for blk in range(3):
+        for blk in range(6 if with_v else 3):
             if blk == 0:
                 mat = di_r
             elif blk == 1:
                 if i == 0:
                     continue
                 mat = lo_r
-            else:
+            elif blk == 2:
                 if i == n - 1:
                     continue
                 mat = up_r
+            elif blk == 3:
+                mat = di_v
+            elif blk == 4:
+                if i == 0:
+                    continue
+                mat = lo_v
+            else:
+                if i == n - 1:
+                    continue
+                mat = up_v
             for a in range(3):
                 for b in range(3):
                     tmp[a, b] = (minv[i, a, 0] * mat[i, 0, b] + minv[i, a, 1] * mat[i, 1, b]
@@ -403,17 +488,355 @@ def acc_jacobians(r, v, prm, psoft, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, wi
             for a in range(3):
                 for b in range(3):
                     mat[i, a, b] = tmp[a, b]
-    if with_v:
-        for j in range(n):
-            # M^-1 kv into rows j (cols j: -, j+1: +) and j+1 (cols j: +, j+1: -)
-            for a in range(3):
-                for b in range(3):
-                    pj = (minv[j, a, 0] * kv[j, 0, b] + minv[j, a, 1] * kv[j, 1, b]
-                          + minv[j, a, 2] * kv[j, 2, b])
-                    di_v[j, a, b] -= pj
-                    if j + 1 < n:
-                        up_v[j, a, b] += pj
-                        pk = (minv[j + 1, a, 0] * kv[j, 0, b] + minv[j + 1, a, 1] * kv[j, 1, b]
-                              + minv[j + 1, a, 2] * kv[j, 2, b])
-                        lo_v[j + 1, a, b] += pk
-                        di_v[j + 1, a, b] -= pk
+
+
+@njit
+def acc_jacobians(r, v, prm, psoft, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, with_v,
+                  rigid, omega):
+    """soft_jacobians + assemble: the full A_r (and A_v) at (r, v) (see soft_jacobians)."""
+    n = r.shape[0] - 1
+    s_lo_r = np.zeros((n, 3, 3))
+    s_di_r = np.zeros((n, 3, 3))
+    s_up_r = np.zeros((n, 3, 3))
+    s_lo_v = np.zeros((n, 3, 3))
+    s_di_v = np.zeros((n, 3, 3))
+    s_up_v = np.zeros((n, 3, 3))
+    soft_jacobians(r, v, prm, psoft, acc0, s_lo_r, s_di_r, s_up_r, s_lo_v, s_di_v, s_up_v,
+                   with_v, rigid, omega)
+    assemble(r, v, prm, s_lo_r, s_di_r, s_up_r, s_lo_v, s_di_v, s_up_v, lo_r, di_r, up_r,
+             lo_v, di_v, up_v, with_v, rigid, omega)
+
+
+# ----------------------------------------------------------------------------- TR-BDF2
+GAMMA = 2.0 - math.sqrt(2.0)
+D_TR = 0.5 * GAMMA  # diagonal of the ESDIRK tableau (= 1 - sqrt(2)/2)
+W_TR = math.sqrt(2.0) / 4.0
+E1 = (4.0 * W_TR - 1.0) / 3.0  # b - b_hat (Hosea & Shampine 1996)
+E2 = -1.0 / 3.0
+E3 = 2.0 * D_TR / 3.0
+
+NEWTON_TOL = 1e-2  # Newton stops when its last correction is below this fraction of tol
+MAXIT = 12
+
+# internal state vector `ist` carried between blocks (float64)
+(S_H, S_TOL, S_LEN, S_STEPS, S_REJECT, S_NFAIL, S_NJAC, S_NRHS, S_HMIN, S_HMAX) = range(10)
+N_IST = 10
+
+
+def new_state(length: float, tol: float = 1e-5, h0: float = 0.05, hmax: float = math.inf,
+              hmin: float = 1e-9) -> np.ndarray:
+    """The stepper's carried state: first step h0 (s), tolerance tol (fraction of the cable
+    length, per step, on positions and on h times velocities), counters."""
+    ist = np.zeros(N_IST)
+    ist[S_H] = h0
+    ist[S_TOL] = tol
+    ist[S_LEN] = length
+    ist[S_HMIN] = hmin
+    ist[S_HMAX] = hmax
+    return ist
+
+
+@njit
+def _vehicle(pieces, table, y0, t, r, v, vst):
+    K._set_vehicle(pieces, table, y0, t, r, v, vst)
+
+
+@njit
+def _newton_matrix(lo_r, di_r, up_r, lo_v, di_v, up_v, dh, lo, di, up, sinv, cp):
+    """Factor I - dh A_v - dh^2 A_r (the reduced Newton matrix of an implicit stage)."""
+    n = di_r.shape[0]
+    h2 = dh * dh
+    for i in range(n):
+        for a in range(3):
+            for b in range(3):
+                di[i, a, b] = (1.0 if a == b else 0.0) - dh * di_v[i, a, b] - h2 * di_r[i, a, b]
+                lo[i, a, b] = -dh * lo_v[i, a, b] - h2 * lo_r[i, a, b]
+                up[i, a, b] = -dh * up_v[i, a, b] - h2 * up_r[i, a, b]
+    return block_factor(lo, di, up, sinv, cp)
+
+
+@njit
+def _stage(r, v, rb, vb, dh, ts, prm, pieces, table, y0, acc, ten, lo, sinv, cp, g, vst,
+           scale, maxit):
+    """Solve the implicit stage r = rb + dh v, v = vb + dh a(ts, r, v) for v (Newton with the
+    factored matrix; v holds the predictor on entry).  Returns (code, iterations, emax):
+    code 0 converged, 1 diverging/slow, 2 non-finite."""
+    n = r.shape[0] - 1
+    prev = math.inf
+    emax = 0.0
+    rt = np.empty_like(r)
+    for it in range(maxit):
+        for i in range(n):
+            for c in range(3):
+                r[i, c] = rb[i, c] + dh * v[i, c]
+        _vehicle(pieces, table, y0, ts, r, v, vst)
+        emax = rhs(r, v, prm, acc, ten)
+        for i in range(n):
+            for c in range(3):
+                g[i, c] = -(v[i, c] - vb[i, c] - dh * acc[i, c])
+        block_solve(lo, sinv, cp, g, g)
+        # positions move along arcs (arc_update: no spurious stretch from a transverse
+        # correction), velocities follow from r = r_b + dh v
+        for i in range(n + 1):
+            for c in range(3):
+                rt[i, c] = r[i, c]
+        arc_update(rt, g, dh, r)
+        s = 0.0
+        for i in range(n):
+            for c in range(3):
+                vn = (r[i, c] - rb[i, c]) / dh
+                e = (vn - v[i, c]) * dh / scale
+                v[i, c] = vn
+                s += e * e
+        dnorm = math.sqrt(s / (3 * n))
+        if not math.isfinite(dnorm):
+            return 2, it + 1, emax
+        if dnorm < NEWTON_TOL:
+            # the stage derivative from the implicit relation, not from rhs at the last
+            # iterate: a Newton residual left in the stiff axial modes is then not fed into
+            # the next stage (Shampine's practice for stiff ESDIRK codes)
+            for i in range(n):
+                for c in range(3):
+                    r[i, c] = rb[i, c] + dh * v[i, c]
+                    acc[i, c] = (v[i, c] - vb[i, c]) / dh
+            _vehicle(pieces, table, y0, ts, r, v, vst)
+            return 0, it + 1, emax
+        if it > 2 and dnorm > 0.9 * prev:
+            return 1, it + 1, emax
+        prev = dnorm
+    return 1, maxit, emax
+
+
+@njit
+def _hermite(theta, h, x0, d0, x1, d1, i, c):
+    """Cubic Hermite interpolant at theta in [0, 1] of x with derivatives d (step h)."""
+    t2 = theta * theta
+    t3 = t2 * theta
+    h00 = 2.0 * t3 - 3.0 * t2 + 1.0
+    h10 = t3 - 2.0 * t2 + theta
+    h01 = -2.0 * t3 + 3.0 * t2
+    h11 = t3 - t2
+    return h00 * x0[i, c] + h10 * h * d0[i, c] + h01 * x1[i, c] + h11 * h * d1[i, c]
+
+
+@njit
+def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
+              out_r, out_v, out_ten, out_step, ist):
+    """TR-BDF2 with error control: advance (r, v) in place from t = t_origin + step0 dt to
+    t_origin + (step0 + nsteps) dt (SI), with the same arguments and results as
+    kernel.run_block (samples at the global steps that are multiples of k_out, by cubic
+    Hermite interpolation of positions and velocities between internal steps, tensions from
+    the rhs at the sample state) plus ist, the stepper's carried state (new_state).
+
+    One step of size h (Hosea & Shampine 1996, gamma = 2 - sqrt 2, d = gamma / 2,
+    w = sqrt 2 / 4): trapezoid to t + gamma h, BDF2 to t + h; each implicit stage
+    ``X = X_b + d h f(X)`` is solved for the velocities with r = r_b + d h v substituted, so
+    Newton's matrix is ``I - d h A_v - (d h)^2 A_r`` (3x3 blocks, block Thomas, O(N)).
+    Local error: e = h (E1 K1 + E2 K2 + E3 K3) filtered by (I - d h J)^-1 (the same
+    factorization), measured in RMS over the free nodes as |e_r| and h |e_v| against
+    tol * length; accepted if <= 1, h <- h min(4, max(0.2, 0.9 err^-1/3)).
+    Jacobians (acc_jacobians) are kept from step to step and refreshed only when Newton is
+    slow or fails (then the step is retried; a second failure cuts h by 4): this is how a
+    segment going slack or taut (the kink in the tension law) is passed without losing
+    convergence.  Returns (code, dt-steps done, samples written) as kernel.run_block."""
+    n = r.shape[0]
+    nseg = n - 1
+    psoft = soft_params(prm)
+    lim = prm[K.I_STRETCH]
+    tol = ist[S_TOL]
+    scale = tol * ist[S_LEN]
+    hmin = ist[S_HMIN]
+    hmax = ist[S_HMAX]
+    h = ist[S_H]
+    acc0 = np.empty_like(r)
+    acc2 = np.empty_like(r)
+    acc3 = np.empty_like(r)
+    r2 = np.empty_like(r)
+    v2 = np.empty_like(r)
+    r3 = np.empty_like(r)
+    v3 = np.empty_like(r)
+    rb = np.empty_like(r)
+    vb = np.empty_like(r)
+    rs = np.empty_like(r)
+    vs_ = np.empty_like(r)
+    accs = np.empty_like(r)
+    ten = np.empty(nseg)
+    g = np.empty((nseg, 3))
+    er = np.empty((nseg, 3))
+    ev = np.empty((nseg, 3))
+    tmp = np.empty((nseg, 3))
+    lo_r = np.zeros((nseg, 3, 3))
+    di_r = np.zeros((nseg, 3, 3))
+    up_r = np.zeros((nseg, 3, 3))
+    lo_v = np.zeros((nseg, 3, 3))
+    di_v = np.zeros((nseg, 3, 3))
+    up_v = np.zeros((nseg, 3, 3))
+    s_lo_r = np.zeros((nseg, 3, 3))
+    s_di_r = np.zeros((nseg, 3, 3))
+    s_up_r = np.zeros((nseg, 3, 3))
+    s_lo_v = np.zeros((nseg, 3, 3))
+    s_di_v = np.zeros((nseg, 3, 3))
+    s_up_v = np.zeros((nseg, 3, 3))
+    lo = np.zeros((nseg, 3, 3))
+    di = np.zeros((nseg, 3, 3))
+    up = np.zeros((nseg, 3, 3))
+    sinv = np.zeros((nseg, 3, 3))
+    cp = np.zeros((nseg, 3, 3))
+    vst = np.empty(10)
+    t_asm = math.nan
+    t = t_origin + step0 * dt
+    t_end = t_origin + (step0 + nsteps) * dt
+    next_step = (step0 // k_out + 1) * k_out  # next global step with a sample
+    _vehicle(pieces, table, y0, t, r, v, vst)
+    emax = rhs(r, v, prm, acc0, ten)
+    ist[S_NRHS] += 1
+    if emax > lim:
+        return K.BLOWUP_STRETCH, 0, 0
+    have_jac = False
+    fresh = False
+    h_fact = -1.0
+    nsamp = 0
+    code = K.OK
+    while t < t_end - 1e-12 * max(1.0, abs(t_end)):
+        if h > hmax:
+            h = hmax
+        last = False
+        hs = h
+        if t + hs >= t_end - 1e-9 * hs:
+            hs = t_end - t
+            last = True
+        if not have_jac:
+            soft_jacobians(r, v, prm, psoft, acc0, s_lo_r, s_di_r, s_up_r, s_lo_v, s_di_v,
+                           s_up_v, True, False, 0.0)
+            ist[S_NJAC] += 1
+            ist[S_NRHS] += 19
+            have_jac = True
+            fresh = True
+            t_asm = math.nan
+        if t_asm != t:
+            # the stiff axial part follows the cable's current directions, every step
+            assemble(r, v, prm, s_lo_r, s_di_r, s_up_r, s_lo_v, s_di_v, s_up_v, lo_r, di_r,
+                     up_r, lo_v, di_v, up_v, True, False, 0.0)
+            t_asm = t
+            h_fact = -1.0
+        dh = D_TR * hs
+        if dh != h_fact:
+            if not _newton_matrix(lo_r, di_r, up_r, lo_v, di_v, up_v, dh, lo, di, up, sinv,
+                                  cp):
+                code = K.BLOWUP_NAN
+                break
+            h_fact = dh
+        # ---- stage 2: trapezoid to t + gamma h
+        t2 = t + GAMMA * hs
+        for i in range(nseg):
+            for c in range(3):
+                rb[i, c] = r[i, c] + dh * v[i, c]
+                vb[i, c] = v[i, c] + dh * acc0[i, c]
+                v2[i, c] = v[i, c] + GAMMA * hs * acc0[i, c]  # predictor
+        st, its, em2 = _stage(r2, v2, rb, vb, dh, t2, prm, pieces, table, y0, acc2, ten, lo,
+                              sinv, cp, g, vst, scale, MAXIT)
+        ist[S_NRHS] += its
+        slow = its > 4
+        if st == 0:
+            # ---- stage 3: BDF2 to t + h
+            for i in range(nseg):
+                for c in range(3):
+                    rb[i, c] = r[i, c] + W_TR * hs * (v[i, c] + v2[i, c])
+                    vb[i, c] = v[i, c] + W_TR * hs * (acc0[i, c] + acc2[i, c])
+                    v3[i, c] = v[i, c] + (v2[i, c] - v[i, c]) / GAMMA  # predictor
+            st, its, em3 = _stage(r3, v3, rb, vb, dh, t + hs, prm, pieces, table, y0, acc3,
+                                  ten, lo, sinv, cp, g, vst, scale, MAXIT)
+            ist[S_NRHS] += its
+            slow = slow or its > 4
+        if st != 0:
+            ist[S_NFAIL] += 1
+            if not fresh:
+                have_jac = False  # retry the step with a fresh Jacobian
+                continue
+            h = 0.25 * hs
+            if h < hmin:
+                code = K.BLOWUP_NAN
+                break
+            continue
+        # ---- error estimate, filtered by (I - d h J)^-1
+        for i in range(nseg):
+            for c in range(3):
+                er[i, c] = hs * (E1 * v[i, c] + E2 * v2[i, c] + E3 * v3[i, c])
+                ev[i, c] = hs * (E1 * acc0[i, c] + E2 * acc2[i, c] + E3 * acc3[i, c])
+        # x_v: (I - dh A_v - dh^2 A_r) x_v = e_v + dh A_r e_r ;  x_r = e_r + dh x_v
+        block_matvec(lo_r, di_r, up_r, er, tmp)
+        for i in range(nseg):
+            for c in range(3):
+                tmp[i, c] = ev[i, c] + dh * tmp[i, c]
+        block_solve(lo, sinv, cp, tmp, tmp)
+        s = 0.0
+        for i in range(nseg):
+            for c in range(3):
+                xr = (er[i, c] + dh * tmp[i, c]) / scale
+                xv = hs * tmp[i, c] / scale
+                s += xr * xr + xv * xv
+        err = math.sqrt(s / (6 * nseg))
+        if not math.isfinite(err):
+            err = 1e10
+        fac = 0.9 * err ** (-1.0 / 3.0) if err > 0.0 else 4.0
+        fac = min(4.0, max(0.2, fac))
+        if err > 1.0:
+            ist[S_REJECT] += 1
+            h = hs * min(0.9, fac)
+            if h < hmin:
+                code = K.BLOWUP_NAN
+                break
+            if slow:
+                have_jac = False
+            continue
+        if max(em2, em3) > lim:
+            code = K.BLOWUP_STRETCH
+            break
+        # ---- accepted: samples inside (t, t + hs]
+        t_new = t + hs
+        while nsamp < out_r.shape[0] and next_step <= step0 + nsteps:
+            ts = t_origin + next_step * dt
+            if ts > t_new + 1e-9 * hs and not (last and next_step == step0 + nsteps):
+                break
+            theta = (ts - t) / hs
+            if theta > 1.0:
+                theta = 1.0
+            for i in range(nseg):
+                for c in range(3):
+                    rs[i, c] = _hermite(theta, hs, r, v, r3, v3, i, c)
+                    vs_[i, c] = _hermite(theta, hs, v, acc0, v3, acc3, i, c)
+            _vehicle(pieces, table, y0, ts, rs, vs_, vst)
+            rhs(rs, vs_, prm, accs, ten)
+            for i in range(n):
+                for c in range(3):
+                    out_r[nsamp, i, c] = rs[i, c]
+                    out_v[nsamp, i, c] = vs_[i, c]
+            for i in range(nseg):
+                out_ten[nsamp, i] = ten[i]
+            out_step[nsamp] = next_step
+            nsamp += 1
+            next_step += k_out
+        for i in range(nseg):
+            for c in range(3):
+                r[i, c] = r3[i, c]
+                v[i, c] = v3[i, c]
+                acc0[i, c] = acc3[i, c]
+        t = t_new
+        _vehicle(pieces, table, y0, t, r, v, vst)
+        ist[S_STEPS] += 1
+        fresh = False
+        if slow:
+            have_jac = False
+        if not last:
+            h = hs * fac
+        else:
+            h = max(h, hs * fac) if hs < h else hs * fac
+    ist[S_H] = h
+    if code != K.OK:
+        done = int(math.floor((t - t_origin) / dt + 1e-9)) - step0
+        if done < 0:
+            done = 0
+        return code, done, nsamp
+    # the state is at t_end exactly: snap the vehicle node
+    _vehicle(pieces, table, y0, t_end, r, v, vst)
+    return code, nsteps, nsamp
