@@ -1,0 +1,49 @@
+"""TR-BDF2 stepper (lumped/implicit.py) against the RK4 kernel on the turn-entry transient."""
+
+import numpy as np
+import pytest
+
+from steady.cases import preset
+from towline.scenario import build_system
+
+from lumped import implicit as I
+from lumped import kernel as K
+from lumped.model import LumpedOptions
+from lumped.simulate import Simulation
+
+
+@pytest.fixture(scope="module")
+def entry():
+    s = build_system(preset("fig5")).system
+    sim = Simulation(s, options=LumpedOptions(n_segments=20, output_interval=5.0),
+                     compare=False)
+    return s, sim
+
+
+def _run(fn, sim, T, *extra):
+    n = sim.n
+    nst = int(round(T / sim.dt))
+    ns = nst // sim.k_out + 2
+    o = (np.zeros((ns, n, 3)), np.zeros((ns, n, 3)), np.zeros((ns, n - 1)),
+         np.zeros(ns, dtype=np.int64))
+    r, v = sim.r.copy(), sim.v.copy()
+    res = fn(r, v, 0.0, 0, nst, sim.dt, sim.k_out, sim.disc.prm, sim.path.pieces,
+             sim.path.table, sim.path.y0, *o, *extra)
+    return res, o, r, v
+
+
+def test_matches_rk4_sample_stream(entry):
+    s, sim = entry
+    T = 150.0
+    ist = I.new_state(s.cable.length, tol=1e-5)
+    ri, oi, r1, _ = _run(I.run_block, sim, T, ist)
+    rk, ok, r2, _ = _run(K.run_block, sim, T)
+    assert ri[0] == rk[0] == K.OK and ri[1] == rk[1] and ri[2] == rk[2]
+    ns = rk[2]
+    assert np.array_equal(oi[3][:ns], ok[3][:ns])  # same sample steps (times)
+    # body position over the whole history: within 1e-4 of the cable length (tol 1e-5 per
+    # step; the error accumulates over ~100 steps)
+    assert np.abs(oi[0][:ns, 0] - ok[0][:ns, 0]).max() < 1e-4 * s.cable.length
+    assert np.abs(r1 - r2).max() < 1e-4 * s.cable.length
+    # many RK4 steps per implicit step: the point of the stepper
+    assert ist[I.S_STEPS] < ri[1] / 50
