@@ -195,8 +195,8 @@ def cmd_simulate(args, sinks_hook=None) -> int:
         if args.transition is not None:
             psec["transition"] = args.transition
         legs, start = path_from_section(psec, sc.system.tow)
-        sim = Simulation(sc.system, legs, opts, start=start, scenario=sc.raw,
-                         scenario_name=sc.source_name, scenario_text=sc.source_text)
+        sim = Simulation(sc.system, legs, opts, start=start, scenario_name=sc.source_name,
+                         scenario_text=sc.source_text)
     meta = sim.meta()
     hook = sinks_hook or _make_sinks
     sinks = [] if args.no_logs else hook(args, meta)

@@ -230,7 +230,7 @@ class Simulation:
         if start not in ("straight", "turn"):
             raise InputError("path.start", start, "'straight' or 'turn'")
         self.start = start
-        self.scenario = scenario if scenario is not None else system.to_dict()
+        self._scenario_given = scenario
         self.scenario_name = scenario_name
         self.scenario_text = scenario_text
         self.compare = compare
@@ -267,6 +267,11 @@ class Simulation:
             nb = min(BLOCK_STEPS_MAX, max(1, int(wmin / 20.0 / self.dt)))
             self.block_steps = self.k_out * max(1, nb // self.k_out)
         self.n = self.disc.n_segments + 1
+        if self._scenario_given is not None:
+            self.scenario = self._scenario_given
+        else:  # SI, as resolved: the physics plus this run's [lumped] and [path]
+            self.scenario = dict(system.to_dict(), lumped=self.options.to_dict(),
+                                 path=dict(self.path.to_dict(), start=self.start))
         self.length = system.cable.length
         self._steady: dict[int, Any] = {}
         self._steady_initial = None
