@@ -193,6 +193,17 @@ def rhs(r, v, prm, acc, tension):
 
 
 @njit
+def _put_vehicle(vs, r, v):
+    n = r.shape[0] - 1
+    r[n, 0] = vs[0]
+    r[n, 1] = vs[1]
+    r[n, 2] = vs[2]
+    v[n, 0] = vs[3]
+    v[n, 1] = vs[4]
+    v[n, 2] = vs[5]
+
+
+@njit
 def _set_vehicle(pieces, table, y0, t, r, v, vs):
     vehicle_state(pieces, table, y0, t, vs)
     n = r.shape[0] - 1
@@ -223,6 +234,8 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
     acc = np.empty_like(r)
     ten = np.empty(nseg)
     vst = np.empty(10)
+    vsh = np.empty(10)
+    vs1 = np.empty(10)
     h = dt
     h2 = 0.5 * dt
     h6 = dt / 6.0
@@ -235,8 +248,11 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
         t = t_origin + step * dt
         th = t_origin + (step + 0.5) * dt
         t1 = t_origin + (step + 1) * dt
-        # stage 1
-        _set_vehicle(pieces, table, y0, t, r, v, vst)
+        # stage 1 (the vehicle node is already at t: set at the end of the previous step)
+        if k == 0:
+            _set_vehicle(pieces, table, y0, t, r, v, vst)
+        vehicle_state(pieces, table, y0, th, vsh)  # stages 2 and 3 share t + dt/2
+        vehicle_state(pieces, table, y0, t1, vs1)  # stage 4 and the step's end share t + dt
         emax = rhs(r, v, prm, acc, ten)
         if emax > lim:
             code = BLOWUP_STRETCH
@@ -248,7 +264,7 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
                 rs[i, c] = r[i, c] + h2 * v[i, c]
                 vs_[i, c] = v[i, c] + h2 * acc[i, c]
         # stage 2
-        _set_vehicle(pieces, table, y0, th, rs, vs_, vst)
+        _put_vehicle(vsh, rs, vs_)
         rhs(rs, vs_, prm, acc, ten)
         for i in range(nseg):
             for c in range(3):
@@ -257,7 +273,7 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
                 rs[i, c] = r[i, c] + h2 * vs_[i, c]
                 vs_[i, c] = v[i, c] + h2 * acc[i, c]
         # stage 3
-        _set_vehicle(pieces, table, y0, th, rs, vs_, vst)
+        _put_vehicle(vsh, rs, vs_)
         rhs(rs, vs_, prm, acc, ten)
         for i in range(nseg):
             for c in range(3):
@@ -266,7 +282,7 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
                 rs[i, c] = r[i, c] + h * vs_[i, c]
                 vs_[i, c] = v[i, c] + h * acc[i, c]
         # stage 4
-        _set_vehicle(pieces, table, y0, t1, rs, vs_, vst)
+        _put_vehicle(vs1, rs, vs_)
         rhs(rs, vs_, prm, acc, ten)
         chk = 0.0
         for i in range(nseg):
@@ -281,7 +297,7 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
             for c in range(3):
                 r[i, c] += h6 * kr[i, c]
                 v[i, c] += h6 * kv[i, c]
-        _set_vehicle(pieces, table, y0, t1, r, v, vst)
+        _put_vehicle(vs1, r, v)
         done += 1
         if (step + 1) % k_out == 0:
             if nsamp < out_r.shape[0]:
