@@ -70,7 +70,7 @@ class LegReport:
     settled: body_radius (m, nan straight), body_depth (m, down), top_tension (N),
       lag_angle (rad, nan straight), body_x, body_z (m, vehicle frame).
     steady: the same quantities from the steady solver (elastic, Morison added mass, same EA);
-    diff_percent: 100 (lumped - steady) / |steady| for each."""
+    diff_percent: 100 (lumped - steady) / |steady| for each (body_x, body_z: / cable length)."""
 
     index: int
     kind: str
@@ -520,8 +520,10 @@ class Simulation:
             lr.diff_percent = {}
             for k, sv in lr.steady.items():
                 lv = lr.settled.get(k, math.nan)
-                lr.diff_percent[k] = (100.0 * (lv - sv) / abs(sv)
-                                      if math.isfinite(sv) and sv != 0.0 else math.nan)
+                # body_x, body_z: % of the cable length (they may be ~0); others % of steady
+                ref = self.length if k in ("body_x", "body_z") else abs(sv)
+                lr.diff_percent[k] = (100.0 * (lv - sv) / ref
+                                      if math.isfinite(sv) and ref != 0.0 else math.nan)
 
     # -- checkpoint
     def save_checkpoint(self, file: str | FsPath) -> None:
