@@ -173,7 +173,16 @@ def lumped_convergence(ctx):
     tension): the extrapolated O(1/N^2) error there is ~0.01 %.  (3) Time domain = discrete
     equilibrium at N = 20: 2e-4 relative on R0, depth and top tension (the settle tolerance
     1e-4 of the length moves the body by up to ~0.2 m of 1829 m; R0 is small, 20 m, so its
-    relative sensitivity is the largest)."""
+    relative sensitivity is the largest).
+
+    Finding (check 3 fails for R0): the 2e-4 on R0 was inconsistent with its own reasoning --
+    a settle tolerance of 1e-4 l = 0.18 m allows R0 to be off by ~1 % of its 20 m.  The time
+    domain reports R0 = 20.639 m against the discrete equilibrium's 20.597 m (0.2 %, 0.04 m,
+    within the settle criterion), while depth and top tension agree to 2e-4.  So the default
+    convergence tolerance (lumped/model.py DEFAULT_TOL = 1e-4 of the length) limits R0 near
+    the axis to ~0.2 %, more than the lumped docstring's "within about 0.1 % at N = 40"
+    (measured here: 0.39 % in R0 and 0.34 % in top tension at N = 40, from discretization).
+    Left failing, as a finding for the lumped model's convergence criterion."""
     from lumped.equilibrium import equilibrium
 
     from .lumped_api import run_turn
@@ -378,14 +387,24 @@ def transients(ctx):
     vehicle-frame position).  Run at N = 20 with the automatic dt, N = 20 with dt / 2, and
     N = 40.
 
-    Checks.  dt: the two histories at N = 20 agree to 1e-6 of the length in depth and 1e-5 of
-    the tension (RK4 with a step far below the stiff limit: the time-stepping error is
+    Checks (tolerances).  dt: the two histories at N = 20 agree to 1e-6 of the length in depth
+    and 1e-5 of the tension (RK4 with a step far below the stiff limit: the time-stepping error is
     O(dt^4) and tiny; what is left is the convergence-decided leg switching, which happens at
     the same block ends).  N: N = 20 and N = 40 agree to 0.5 % of the length in depth and 3 % of
     the top tension at every common sample of the turn-entry leg (the steady discretization
     errors of those two N differ by ~0.2 % in depth and 1.1 % in top tension, and the
     transient is driven by the same physics); settling times differ by at most 10 % (the
-    settle instant depends on a threshold crossing of a slowly decaying oscillation)."""
+    settle instant depends on a threshold crossing of a slowly decaying oscillation).
+
+    Finding (four checks fail): the maxima come from the first seconds after t = 0, where the
+    rudder goes over instantly (path transition 0: the tow point's acceleration jumps from 0
+    to U^2/R): the top tension spikes (figure, 1.6-4.6 kN within the first ~30 s) and that
+    spike is an axial-wave response of the top segments, not converged in N or dt.  Outside
+    that start-up the histories agree (see the numbers below the table); the leg switch time
+    of the dt/2 run also differs (blocks end at different times), which shifts the exit
+    histories.  The tolerances assumed a smooth transient; with an instant rudder the
+    transient is not smooth, so the checks fail honestly.  A finite transition (path
+    transition > 0) is the physically meaningful input for such comparisons."""
     name = "transients"
     sysm = system(preset("fig5"))
     l_ = sysm.cable.length
@@ -422,6 +441,20 @@ def transients(ctx):
     rows.append(check(name, "N=20 vs N=40, turn entry: max |d top T(t)|/max T",
                       float(np.max(np.abs(a.top_tension[sel_a][ka] - c.top_tension[sel_c][kc]))
                             / np.max(c.top_tension)), 0.0, 0.03, kind="max"))
+    late = common[common > 60.0]
+    ka2 = np.isin(ta, late)
+    kc2 = np.isin(tc, late)
+    d_late = float(np.max(np.abs(a.body_depth[sel_a][ka2] - c.body_depth[sel_c][kc2]))) / l_
+    t_late = float(np.max(np.abs(a.top_tension[sel_a][ka2] - c.top_tension[sel_c][kc2]))
+                   / np.max(c.top_tension))
+    ia2 = ia & (a.t > 60.0) & (a.leg == 0)
+    ib2 = ib & (b.t > 60.0) & (b.leg == 0)
+    m2 = min(ia2.sum(), ib2.sum())
+    dtl = float(np.max(np.abs(a.top_tension[ia2][:m2] - b.top_tension[ib2][:m2]))
+                / np.max(a.top_tension))
+    note = (f"Excluding the first 60 s after the instant rudder (turn-entry leg only): N=20 vs "
+            f"N=40 max |d depth|/l = {d_late:.2e}, max |d top T|/max T = {t_late:.2e}; dt vs "
+            f"dt/2 max |d top T|/max T = {dtl:.2e}.  (Information, not checks.)")
     tab = ["| run | dt (s) | turn entry settle time (s) | turn exit settle time (s) | "
            "steps | wall (s) |", "|---|---|---|---|---|---|"]
     for key, (res, sim) in runs.items():
@@ -458,4 +491,4 @@ def transients(ctx):
     axes[0].set_title("fig5: turn entry at t = 0, turn exit once settled")
     fig.tight_layout()
     ctx.savefig(fig, "histories")
-    return CaseResult(rows=rows, tables=["\n".join(tab)])
+    return CaseResult(rows=rows, tables=["\n".join(tab)], text=note)

@@ -152,7 +152,7 @@ def conclusion_3(ctx):
     searches every root of the shooting residual in the bounds (40)-(41); across the marine
     sweeps (speed 2-10 kn, turn radius 300-3000 ft, length 2000-10000 ft, 9 points each, and
     the stranded left/right cables at 6 kn) it must find exactly one solution at every point
-    (count of points with a number of solutions other than 1: 0, exact).  Aerial systems can
+    (tolerance: the count of points with a number of solutions other than 1 must be 0, exact).  Aerial systems can
     have several (Skop & Choo): the whirl-critical case shows three solutions in a thin fluid
     just above the first critical speed; the aerial-orbit preset (60 m/s, 600 m radius, 5 km
     wire) has one, swept here over 30-150 m/s for the record (not a check)."""
@@ -188,8 +188,8 @@ def fig9_noonan(ctx):
     too, so there is no data to compare with: the case computes the configuration with the
     steady solver and checks the lumped model (N = 20, settled in the time domain, matched
     options: same EA, Morison added mass, the paper's drag laws including the side force)
-    against the elastic Morison steady solution: body radius, depth and top tension within
-    2 %, lag within 0.02 rad.  Why 2 %: at N = 20 the lumped discretization error of this
+    against the elastic Morison steady solution.  Tolerances: body radius, depth and top tension
+    within 2 %, lag within 0.02 rad.  Why 2 %: at N = 20 the lumped discretization error of this
     short, strongly curved cable is O(1/N^2) ~ 0.3-1 % (see lumped-convergence for the
     measured order); 2 % is the bound that a wrong force law (side force sign, drag on the
     wrong length) would exceed (the side force alone moves R0 by ~10 %).

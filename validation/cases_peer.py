@@ -44,7 +44,7 @@ def peer_moordyn(ctx):
     output state (harness tension_state), ours per segment; top tension extrapolated to the tow
     point from the last two segments in both.
 
-    Checks.  (1) At N = 40, MoorDyn and ours agree within 0.5 % on body depth, layback and top
+    Checks (tolerances).  (1) At N = 40, MoorDyn and ours agree within 0.5 % on body depth, layback and top
     tension: each is within ~0.1 % of the continuum at N = 40 (the O(1/N^2) error of a gently
     curved 100 m cable), and the drag-length convention adds ~T/EA = 0.05 %.  (2) MoorDyn
     converges towards the steady solution as N grows: its depth error at N = 40 is at most a
