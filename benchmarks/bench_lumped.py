@@ -1,7 +1,8 @@
 """Speed of the lumped-mass simulator, side by side with MoorDyn v2 (RK2), in one run.
 
-    .venv/bin/python benchmarks/bench_lumped.py            # everything (a few minutes)
-    .venv/bin/python benchmarks/bench_lumped.py --quick    # N = 20, 50 only, shorter runs
+    .venv/bin/python benchmarks/bench_lumped.py            # everything (~25 min on 2 shared cores,
+                                                           # mostly the N = 200 stability searches)
+    .venv/bin/python benchmarks/bench_lumped.py --quick    # N = 20, 50 only (~1.5 min)
 
 Prints:
 1. numba compile time of the first run in a fresh cache, and the start-up of a second process

@@ -10,7 +10,6 @@ convergence, 2 bad input, 130 interrupted.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys

@@ -30,7 +30,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 from pathlib import Path as FsPath
 from typing import Any, Callable, Sequence
 
@@ -732,5 +732,4 @@ def simulate(system: System, legs: Sequence[Leg] | None = None,
                                                        checkpoint=checkpoint)
 
 
-__all__ = ["Simulation", "SimResult", "LegReport", "simulate", "LumpedOptions", "Leg", "Path",
-           "field", "replace"]
+__all__ = ["Simulation", "SimResult", "LegReport", "simulate", "LumpedOptions", "Leg", "Path"]
