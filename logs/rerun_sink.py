@@ -5,8 +5,10 @@ killed run leaves a readable, footer-less .rrd; close() writes the footer).
 Entities (timeline ``sim_time``, a duration in s):
   world/cable            LineStrips3D, one 2-point strip per segment, coloured by tension
   world/body, world/vehicle          Points3D, current position
-  world/body/trail, world/vehicle/trail  LineStrips3D, the path so far (decimated, refreshed
-                                      every ``trail_interval_s`` of simulation time)
+  world/body/trail, world/vehicle/trail  LineStrips3D, the path so far (decimated to
+                                      ``trail_points``, refreshed every ``trail_every`` samples
+                                      and at least ``trail_interval_s`` of simulation time apart,
+                                      and once more at the end)
   vehicle_frame/cable    the cable in the vehicle frame (x forward, y up, z starboard)
   vehicle_frame/steady   static: the steady solution's shape (RunMeta.steady_overlay)
   plots/...              Scalars: body radius, depth, top tension, lag angle, convergence,
@@ -87,13 +89,17 @@ class RerunSink:
 
     def __init__(self, path: str | os.PathLike, *, flush_interval_s: float = 2.0,
                  tension_scale: float | None = None, trail_interval_s: float = 1.0,
-                 trail_points: int = 500, application_id: str = "towline",
+                 trail_every: int = 20, trail_points: int = 500, application_id: str = "towline",
                  recording_id: str | None = None):
         self.path = Path(path)
         self.flush_interval_s = float(flush_interval_s)
         self.tension_scale = tension_scale
         self.trail_interval_s = float(trail_interval_s)
         self.trail_points = int(trail_points)
+        # a refresh re-sends the whole decimated path (up to 2 x trail_points points): doing it
+        # every sample would make it most of the file
+        self.trail_every = max(1, int(trail_every))
+        self._since_trail = 0
         self.application_id = application_id
         self.recording_id = recording_id
         self._rec = None
@@ -167,17 +173,22 @@ class RerunSink:
             rec = self._rec
             for ent, cols in sends:
                 rec.send_columns(ent, indexes=times, columns=cols)
-            if trail is not None:
-                tt, body, veh, lens = trail
-                tcol = [rr.TimeColumn(TIMELINE, duration=tt)]
-                rec.send_columns("world/body/trail", indexes=tcol, columns=rr.LineStrips3D.columns(
-                    strips=body, colors=np.tile([[255, 170, 0, 255]], (len(body), 1))))
-                rec.send_columns("world/vehicle/trail", indexes=tcol,
-                                 columns=rr.LineStrips3D.columns(
-                                     strips=veh, colors=np.tile([[120, 200, 255, 255]],
-                                                                (len(veh), 1))))
+            self._send_trail(rec, trail)
             self.n_written += k
             self._dirty = True
+
+    @staticmethod
+    def _send_trail(rec, trail) -> None:
+        import rerun as rr
+
+        if trail is None:
+            return
+        tt, body, veh, _ = trail
+        tcol = [rr.TimeColumn(TIMELINE, duration=tt)]
+        rec.send_columns("world/body/trail", indexes=tcol, columns=rr.LineStrips3D.columns(
+            strips=body, colors=np.tile([[255, 170, 0, 255]], (len(body), 1))))
+        rec.send_columns("world/vehicle/trail", indexes=tcol, columns=rr.LineStrips3D.columns(
+            strips=veh, colors=np.tile([[120, 200, 255, 255]], (len(veh), 1))))
 
     def _trails(self, block: SampleBlock):
         """Decimated path so far, at the samples where a trail refresh falls due."""
@@ -193,11 +204,18 @@ class RerunSink:
         base = len(t_all) - len(block)
         due = []
         last = self._last_trail_t
+        since = self._since_trail
         for i, t in enumerate(block.t):
-            if t - last >= self.trail_interval_s - 1e-9 or i == len(block) - 1:
+            since += 1
+            if since >= self.trail_every and t - last >= self.trail_interval_s - 1e-9:
                 due.append(i)
                 last = float(t)
+                since = 0
         self._last_trail_t = last
+        self._since_trail = since
+        return self._trail_points(t_all, body_all, veh_all, base, due)
+
+    def _trail_points(self, t_all, body_all, veh_all, base, due):
         if not due:
             return None
         tt, bs, vs = [], [], []
@@ -232,6 +250,11 @@ class RerunSink:
             import rerun as rr
 
             try:
+                if self._since_trail and self._hist_t:  # the trail up to the last sample
+                    t_all = self._hist_t[0]
+                    tr = self._trail_points(t_all, self._hist_body[0], self._hist_veh[0], 0,
+                                            [len(t_all) - 1])
+                    self._send_trail(rec, tr)
                 rec.log("run_status", rr.TextDocument(
                     f"run ended: {status.reason}\n{status.message}\n"
                     f"t_end = {status.t_end:g} s, {status.n_samples} samples"), static=True)

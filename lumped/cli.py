@@ -48,13 +48,15 @@ def register(subparsers) -> None:
                         "straight)")
     g.add_argument("--transition", metavar="T",
                    help="turn entry/exit curvature ramp time of the default legs (path.transition;"
-                        " default 0 = instant)")
+                        " default 30 s; 0 = instant rudder)")
     g.add_argument("--checkpoint", metavar="FILE.npz",
                    help="write the final state here (exact restart with --restart)")
     g.add_argument("--restart", metavar="FILE.npz",
                    help="continue a run from a checkpoint (its scenario and step are used)")
     o = p.add_argument_group("output")
-    o.add_argument("--out", metavar="DIR", help="directory for the run's logs (MCAP, Rerun)")
+    o.add_argument("--out", metavar="DIR|PREFIX",
+                   help="where the run's logs go: a directory (default runs/, files named "
+                        "<case>-<UTC time>.mcap/.rrd) or a file prefix")
     o.add_argument("--no-logs", dest="no_logs", action="store_true", help="write no logs")
     o.add_argument("--json", nargs="?", const="-", metavar="FILE",
                    help="write the summary as JSON (SI) to FILE, or to stdout if no FILE")
@@ -63,9 +65,33 @@ def register(subparsers) -> None:
     p.set_defaults(func=cmd_simulate)
 
 
+DEFAULT_OUT = "runs"
+
+
+def _log_prefix(args) -> str:
+    """Where this run's logs go, checked writable before anything is computed: a directory
+    (default runs/; files <case>-<UTC time>.mcap/.rrd) or a file prefix."""
+    import time
+    from pathlib import Path
+
+    from logs.cli import check_writable
+
+    if args.restart:
+        case = Path(args.restart).stem
+    elif args.scenario:
+        case = Path(args.scenario).stem
+    else:
+        case = args.preset or "fig5"
+    name = f"{case}-{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}"
+    out = args.out if args.out is not None else DEFAULT_OUT + "/"
+    return str(check_writable(out, name=name))
+
+
 def _make_sinks(args, meta) -> list:
-    """The sample sinks of this run (logs/ is wired in here by the lead); none for now."""
-    return []
+    """The sample sinks of this run: an MCAP file and a Rerun recording (logs/)."""
+    from logs.cli import open_sinks
+
+    return open_sinks(args._log_prefix)
 
 
 def _opt_overrides(args) -> dict[str, Any]:
@@ -182,6 +208,7 @@ def cmd_simulate(args, sinks_hook=None) -> int:
     from towline.units import parse
 
     over = _opt_overrides(args)
+    args._log_prefix = None if args.no_logs else _log_prefix(args)
     if args.restart:
         keep = {k: over[k] for k in ("max_time", "tol") if k in over}
         sim = Simulation.from_checkpoint(args.restart, **keep)
@@ -222,6 +249,11 @@ def cmd_simulate(args, sinks_hook=None) -> int:
             _print_summary(res, sim)
     else:
         _print_summary(res, sim)
+    if sinks:
+        paths = [str(getattr(s, "path", "")) for s in sinks]
+        print("logs: " + ", ".join(p for p in paths if p) +
+              (f"\n  open with: towline replay {paths[-1]}" if paths else ""),
+              file=sys.stderr if args.json == "-" else sys.stdout)
     r = res.status.reason
     if r == "interrupted":
         return 130

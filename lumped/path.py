@@ -282,6 +282,11 @@ def leg_from_dict(sec: dict[str, Any], i: int) -> Leg:
 
 PATH_FIELDS = ("legs", "start", "transition")
 
+#: s, curvature ramp of the default turn entry and exit: a ship takes tens of seconds to reach
+#: its steady rate of turn, and an instant rudder (0) makes the vehicle's lateral acceleration
+#: jump, which rings the cable's highest modes and makes the first seconds depend on N and dt.
+DEFAULT_TRANSITION = 30.0
+
 
 def path_from_section(sec: dict[str, Any], tow) -> tuple[list[Leg], str]:
     """(legs, start) from a [path] section.
@@ -291,7 +296,8 @@ def path_from_section(sec: dict[str, Any], tow) -> tuple[list[Leg], str]:
       converged, i.e. turn entry and exit.
     start: 'straight' (default: the vehicle comes off a straight course) or 'turn' (already
       on the tow's turn at t = 0).
-    transition: s, curvature ramp time of the default legs' turn entry and exit (default 0)."""
+    transition: s, curvature ramp time of the default legs' turn entry and exit (default
+      DEFAULT_TRANSITION)."""
     for k in sec:
         if k not in PATH_FIELDS:
             raise InputError(f"path.{k}", sec[k], "a known field of [path]: " +
@@ -299,7 +305,7 @@ def path_from_section(sec: dict[str, Any], tow) -> tuple[list[Leg], str]:
     start = sec.get("start", "straight")
     if start not in ("straight", "turn"):
         raise InputError("path.start", start, "'straight' or 'turn'")
-    tr = _num(sec, "transition", "time", "path.transition", 0.0)
+    tr = _num(sec, "transition", "time", "path.transition", DEFAULT_TRANSITION)
     if math.isinf(tr):
         raise InputError("path.transition", sec["transition"], "a finite time (s)")
     raw = sec.get("legs")

@@ -54,8 +54,9 @@ def test_entities_and_row_counts(rrd):
         assert len(cols[("/" + ent, "Scalars:scalars")]) == N_SAMPLES
         assert len(cols[("/" + ent, "SeriesLines:names")]) == 1  # static legend with units
     assert len(cols[("/vehicle_frame/steady", "LineStrips3D:strips")]) == 1  # static overlay
-    # trails refresh once per simulated second (t = 0, 1, ..., 11) and at each block's end
-    assert 12 <= len(cols[("/world/body/trail", "LineStrips3D:strips")]) <= 15
+    # trails refresh every 20 samples (at least 1 s apart) and once at the end
+    n_trail = len(cols[("/world/body/trail", "LineStrips3D:strips")])
+    assert n_trail == N_SAMPLES // 20 + (N_SAMPLES % 20 != 0)
 
 
 def test_values(rrd):
