@@ -158,8 +158,8 @@ def lumped_vs_steady(ctx):
       tags=("full",), group="lumped")
 def lumped_convergence(ctx):
     """The lumped model's discrete steady state (lumped.equilibrium: Newton on the same
-    right-hand side in the turning frame; its settled time-domain state is that state, checked
-    here at N = 20 to the settle tolerance) at N = 10, 20, 40, 80, 160, 320 on fig5 and
+    right-hand side in the turning frame; the time domain settles on that state, check 3) at
+    N = 10, 20, 40, 80, 160, 320 on fig5 and
     aerial-orbit, against the like-for-like steady solution (elastic, Morison, same EA).
     Errors: body radius, depth and top tension (relative), lag (rad), and the whole shape
     (max over s of |dR|, |d depth| / l, |dT| / T(l)).
@@ -170,28 +170,36 @@ def lumped_convergence(ctx):
     reads tensions at segment midpoints, so 2 is the expected order; the band allows the
     pre-asymptotic curvature at coarse N; depth errors so small that round-off (1e-9 of l)
     dominates are excluded.  (2) At N = 320 every error is below 0.05 % (R0, depth, top
-    tension): the extrapolated O(1/N^2) error there is ~0.01 %.  (3) Time domain = discrete
-    equilibrium at N = 20: 2e-4 relative on R0, depth and top tension (the settle tolerance
-    1e-4 of the length moves the body by up to ~0.2 m of 1829 m; R0 is small, 20 m, so its
-    relative sensitivity is the largest).
+    tension): the extrapolated O(1/N^2) error there is ~0.01 %.  (3) The time domain settles ON
+    the discrete equilibrium (the target of issue 6: agreement to 1e-6 of the cable length):
+    fig5 at N = 20 integrated until the convergence measure (largest node displacement over a
+    revolution in the turning frame, / l) is below tol = 1e-7, against lumped.equilibrium at
+    the same N.  Tolerances: 1e-6 of the length on the largest node distance and on the body's
+    radius and depth, 1e-6 relative on the top tension.  Why: the convergence test bounds the
+    motion over one revolution by tol l; the approach to the fixed point is exponential, with a
+    decay factor q per revolution, so what remains after the stop is ~tol l q / (1 - q), below
+    tol l for q < 1/2 (measured: 0.2-0.3 tol l at tol 1e-6..1e-8); 1e-6 l is the issue-6 target
+    and 10x that bound.  The top
+    tension follows the shape quasi-statically (the axial modes are damped at 0.8 of critical),
+    so its relative error is of the order of the shape's, 1e-7; 1e-6 with margin.  Cost: ~8000
+    s of simulated time, ~10 s of wall time at N = 20.
 
-    Finding (check 3 fails for R0): the 2e-4 on R0 was inconsistent with its own reasoning --
-    a settle tolerance of 1e-4 l = 0.18 m allows R0 to be off by ~1 % of its 20 m.  The time
-    domain reports R0 = 20.639 m against the discrete equilibrium's 20.597 m (0.2 %, 0.04 m,
-    within the settle criterion), while depth and top tension agree to 2e-4.  So the default
-    convergence tolerance (lumped/model.py DEFAULT_TOL = 1e-4 of the length) limits R0 near
-    the axis to ~0.2 %, more than the lumped docstring's "within about 0.1 % at N = 40"
-    (measured here: 0.39 % in R0 and 0.34 % in top tension at N = 40, from discretization).
-    Left failing, as a finding for the lumped model's convergence criterion."""
+    History: a first version ran the time domain at the default tol 1e-4 and checked R0 to 2e-4
+    relative; that failed (R0 0.2 % apart, 0.04 m) because 1e-4 l = 0.18 m of allowed motion is
+    ~1 % of the 20 m R0 -- the check was inconsistent with its own stopping rule, not a model
+    error.  At tol 1e-4, 1e-6, 1e-7, 1e-8 the R0 difference was measured as 2.0e-3, 2.2e-5,
+    1.9e-6, 2.3e-7 (relative): it falls with the tolerance, so the time domain converges to the
+    discrete equilibrium.  Note for the lumped docstring: at the default tol 1e-4 a settled R0
+    near the axis is uncertain by ~0.2 %, and the discretization error at N = 40 is 0.39 % (R0)
+    and 0.34 % (top tension) on fig5, not "about 0.1 %"."""
     from lumped.equilibrium import equilibrium
-
-    from .lumped_api import run_turn
 
     name = "lumped-convergence"
     ns = [10, 20, 40, 80, 160, 320]
     rows = []
     tab = ["| preset | N | R0 err | depth err | top T err | lag err (rad) | shape R/l | "
            "shape T/T(l) |", "|---|---|---|---|---|---|---|---|"]
+    tab_td: list[str] = []
     p = plt()
     fig, axes = p.subplots(1, 2, figsize=(9.5, 4))
     for k, pre in enumerate(("fig5", "aerial-orbit")):
@@ -215,14 +223,7 @@ def lumped_convergence(ctx):
                        f"{errs['lag'][-1]:.2e} | {errs['shapeR'][-1]:.2e} | "
                        f"{errs['shapeT'][-1]:.2e} |")
             if n == 20 and pre == "fig5":
-                res, sim = run_turn(sysm, 20)
-                ld = res.legs[0].settled
-                rows += [check(name, "fig5 N=20: time domain vs discrete equilibrium R0",
-                               ld["body_radius"], eq.body_radius, 2e-4, unit="m"),
-                         check(name, "fig5 N=20: time domain vs discrete equilibrium depth",
-                               ld["body_depth"], eq.depth, 2e-4, unit="m"),
-                         check(name, "fig5 N=20: time domain vs discrete equilibrium top T",
-                               ld["top_tension"], t_top, 2e-4, unit="N")]
+                rows += _time_domain_vs_equilibrium(name, sysm, eq, t_top, tab_td)
         sel = [i for i, n in enumerate(ns) if n >= 40]
         for key in ("R0", "depth", "T"):
             e = np.array(errs[key])[sel]
@@ -250,7 +251,43 @@ def lumped_convergence(ctx):
         ax.legend(fontsize=7)
     fig.tight_layout()
     ctx.savefig(fig, "order")
-    return CaseResult(rows=rows, tables=["\n".join(tab)])
+    return CaseResult(rows=rows, tables=["\n".join(tab), "\n".join(tab_td)])
+
+
+#: convergence tolerance (fraction of the length) of the time-domain run compared with the
+#: discrete equilibrium in lumped-convergence; see its docstring
+TD_TOL = 1e-7
+
+
+def _time_domain_vs_equilibrium(name, sysm, eq, t_top, tab):
+    """Checks (3) of lumped-convergence: time domain settled to TD_TOL vs lumped.equilibrium."""
+    from .lumped_api import run_turn
+
+    n = eq.n_segments
+    l_ = sysm.cable.length
+    res, sim = run_turn(sysm, n, tol=TD_TOL, max_time=100000.0)
+    ld = res.legs[0].settled
+    r_eq, _v = eq.state_at(sim.path.state(res.t))
+    dmax = float(np.max(np.linalg.norm(res.r - r_eq, axis=1))) / l_
+    t_td = 1.5 * res.tension[-1] - 0.5 * res.tension[-2]
+    tab += ["| fig5, N = %d | time domain (tol %.0e) | discrete equilibrium | difference |" % (
+        n, TD_TOL), "|---|---|---|---|",
+        f"| body radius (m) | {ld['body_radius']:.9g} | {eq.body_radius:.9g} | "
+        f"{abs(ld['body_radius'] - eq.body_radius) / l_:.2e} l |",
+        f"| depth (m) | {ld['body_depth']:.9g} | {eq.depth:.9g} | "
+        f"{abs(ld['body_depth'] - eq.depth) / l_:.2e} l |",
+        f"| top tension (N) | {t_td:.9g} | {t_top:.9g} | {rel(t_td, t_top):.2e} |",
+        f"| simulated time to settle (s) | {res.t:.0f} | Newton: {eq.iterations} iterations | |"]
+    return [check(name, f"fig5 N={n}: settled at tol {TD_TOL:g} ({res.status.reason})",
+                  float(res.status.reason == "converged"), 1.0, 0, kind="abs"),
+            check(name, f"fig5 N={n}: time domain vs discrete equilibrium, max node distance / l",
+                  dmax, 0.0, 1e-6, kind="max"),
+            check(name, f"fig5 N={n}: time domain vs discrete equilibrium, |dR0| / l",
+                  abs(ld["body_radius"] - eq.body_radius) / l_, 0.0, 1e-6, kind="max"),
+            check(name, f"fig5 N={n}: time domain vs discrete equilibrium, |d depth| / l",
+                  abs(ld["body_depth"] - eq.depth) / l_, 0.0, 1e-6, kind="max"),
+            check(name, f"fig5 N={n}: time domain vs discrete equilibrium, top T",
+                  t_td, t_top, 1e-6, unit="N")]
 
 
 @case("options-worth", "What each matched option is worth (steady alone)", group="lumped")
