@@ -355,24 +355,37 @@ def straight_tow(ctx):
     """The fig5 cable and sphere towed straight at 6 kn (tow.turn_radius = inf), lumped N = 80
     settled in the time domain (straight leg, shape still over a window) against the steady
     solver's straight-tow mode, elastic with the lumped model's EA, Morison (irrelevant in
-    straight tow: no acceleration).  Depth, layback and top tension: 1 %; whole shape:
-    max |dx|, |d depth| over s: 2e-3 of the length; T(s): 1 % of T(l).  Why: the lumped model
-    converges to the steady straight tow as O(1/N^2) (discrete equilibria, depth error 12.1,
-    4.5, 1.25, 0.31 m at N = 20, 40, 80, 160; top tension 3.7, 1.3, 0.37, 0.09 %); at N = 80
-    the expected error is ~0.3-0.4 %, the tolerance ~3x that.
+    straight tow: no acceleration).  Like with like: node i (i = 0 the body) against the
+    elastic continuum profile at its unstretched arc length s_i = i l / N (the profile carries
+    the stretch), segment j's tension against the continuum T at the segment's midpoint
+    s_j+1/2 = (j + 1/2) l / N, the top tension extrapolated to the vehicle (1.5 T_N-1 - 0.5
+    T_N-2, second order).  Depth, layback and top tension: 1 %; whole shape: max |dx|,
+    |d depth| over s: 2e-3 of the length; T(s): 1 % of T(l).  Why: the lumped model converges
+    to the steady straight tow as O(1/N^2) (discrete equilibria, table below: depth error 3.0,
+    0.31, 0.077 % at N = 20, 80, 160); at N = 80 the expected error is ~0.3-0.4 %, the
+    tolerance ~3x that.
 
-    Finding: a first version of this case ran N = 20 with the same 1 % tolerance and FAILED
-    (depth -3.0 %, top tension -3.7 %).  The cause is discretization, not physics: near the
-    sphere the cable turns from the body's angle (74 deg to the flow) to the critical angle
-    (12 deg) over ~100 m, i.e. about one 91 m segment at N = 20; the error falls as 1/N^2 to
-    the steady answer (table above).  In a turn the same N = 20 gives the depth to 0.007 %
-    because the cable there is much less sharply bent at the body.  Users of straight-tow
-    results at N <= 40 should expect percent-level depth and tension errors with a heavy
-    body.  The same bend makes the tension of the first segments converge slowly: the T(s)
-    shape check (1 % of T(l), set before the run) fails at N = 80 with 2.5 % of T(l), at the
-    body end -- the midpoint rule integrates the normal drag, which varies as sin^2(phi) from
-    74 deg to 12 deg across the first segments; O(1/N^2) (WHOI case: 81 N at N = 50, 23 N at
-    N = 100).  Left failing: it is a true statement about the model at this N."""
+    Error against N (second table, lumped.equilibrium, the state the time domain settles on):
+    observed order of the body depth, top tension and body-end segment tension errors over
+    N = 320..1280, where a segment (<= 5.7 m) is short against the ~100 m bend at the body, in
+    2 +- 0.3 (the band of lumped-convergence).
+
+    Finding (the T(s) check fails at N = 80, 2.5 % of T(l) in the body-end segment; every
+    other segment is within 0.37 %).  Not a comparison error: the comparison above is like
+    with like, and the discrete equilibrium gives the same 2.46 %.  It is the model's
+    discretization at the body end: the body node carries half of segment 0's distributed
+    load, evaluated on that segment's chord, so T_0 = |F_body + (L0/2) q(segment 0)| is a
+    one-sided (end-point) rule for the continuum's T(L0/2) = |F_body + int_0^L0/2 q ds|, with
+    an error ~ L0^2 q' / 8 -- second order, but q' is large there: the normal drag varies as
+    sin^2(phi) while the cable turns from the body's 74 deg to the critical angle (12 deg)
+    over ~100 m, one to four segments at N = 20..80.  So this error is pre-asymptotic at
+    N = 80 (local order 0.6, 0.9, 1.3, 1.6, 1.8, 1.9 from N = 20 to 1280) and reaches 1 % of
+    T(l) only at N ~ 160.  The other segments' loads are split between their end nodes (a
+    trapezoidal rule between midpoints, second order); the second segment, still in the bend,
+    converges irregularly at a smaller level (<= 0.21 % of T(l) from N = 160).  Users reading the tension near a heavy body in a
+    straight tow at N <= 80 should expect percent-level errors there; depth and top tension
+    are within 0.4 % at N = 80.  (A first version ran N = 20: depth -3.0 %, top tension -3.7 %;
+    same cause.)"""
     from .lumped_api import run_turn, settled_vehicle_frame
 
     name = "straight-tow"
@@ -390,7 +403,9 @@ def straight_tow(ctx):
     rows += [check(name, "shape max |dx(s)|/l", errs["x"], 0, 2e-3, kind="max"),
              check(name, "shape max |d depth(s)|/l", errs["depth"], 0, 2e-3, kind="max"),
              check(name, "shape max |dT(s)|/T(l)", errs["T"], 0, 0.01, kind="max")]
-    fig, ax = plt().subplots(figsize=(7, 4))
+    rows_n, tab_n, conv = _straight_tow_vs_n(name, sysm, sol)
+    rows += rows_n
+    fig, (ax, ax2) = plt().subplots(1, 2, figsize=(10, 4), gridspec_kw={"width_ratios": [3, 2]})
     pr = sol.profile_grid
     ax.plot(pr.x, pr.y, "b-", lw=2.5, alpha=0.4, label="steady straight-tow mode")
     ax.plot(X[:, 0], X[:, 1], "ro", ms=3, label="lumped N=80, settled")
@@ -400,9 +415,59 @@ def straight_tow(ctx):
     ax.set_title("straight tow, fig5 cable and sphere at 6 kn")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
+    ns = np.array(conv["N"], float)
+    for key, lab, mk in (("depth", "body depth", "s"), ("topT", "top tension", "^"),
+                         ("seg0", "body-end segment T / T(l)", "o"),
+                         ("interior", "other segments, max / T(l)", "v")):
+        ax2.loglog(ns, conv[key], mk + "-", ms=4, label=lab)
+    ax2.loglog(ns, 10.0 / ns ** 2, "k:", label="10/N^2")
+    ax2.axhline(0.01, color="r", lw=0.6, ls="--")
+    ax2.set_xlabel("segments N")
+    ax2.set_ylabel("relative error vs steady")
+    ax2.set_title("discrete equilibrium vs steady", fontsize=9)
+    ax2.grid(alpha=0.3, which="both")
+    ax2.legend(fontsize=7)
     fig.tight_layout()
     ctx.savefig(fig, "shape")
-    return CaseResult(rows=rows)
+    return CaseResult(rows=rows, tables=["\n".join(tab_n)])
+
+
+def _straight_tow_vs_n(name, sysm, sol):
+    """Error of the discrete straight-tow equilibrium against the steady solution, N = 20..1280,
+    like with like (nodes at s_i = i l / N, segment tensions at their midpoints)."""
+    from lumped.equilibrium import equilibrium
+
+    from .lumped_api import segment_midpoint_s
+
+    l_ = sysm.cable.length
+    ns = [20, 40, 80, 160, 320, 640, 1280]
+    conv = {"N": ns, "depth": [], "topT": [], "seg0": [], "interior": [], "shape": []}
+    tab = ["| N | segment (m) | depth err | top T err | body-end segment T err / T(l) | "
+           "other segments max / T(l) | shape max /d depth(s)//l |",
+           "|---|---|---|---|---|---|---|"]
+    for n in ns:
+        eq = equilibrium(sysm, n, curvature=0.0)
+        tm = sol.profile(segment_midpoint_s(l_, n)).T
+        dT = np.abs(eq.tension - tm) / sol.T_vehicle
+        t_top = 1.5 * eq.tension[-1] - 0.5 * eq.tension[-2]
+        errs, _ = shape_errors(eq.r, eq.tension, sol, sysm)
+        conv["depth"].append(rel(eq.depth, sol.depth))
+        conv["topT"].append(rel(t_top, sol.T_vehicle))
+        conv["seg0"].append(float(dT[0]))
+        conv["interior"].append(float(dT[1:].max()))
+        conv["shape"].append(errs["depth"])
+        tab.append(f"| {n} | {l_ / n:.2f} | {100 * conv['depth'][-1]:.4f}% | "
+                   f"{100 * conv['topT'][-1]:.4f}% | {100 * dT[0]:.3f}% | "
+                   f"{100 * dT[1:].max():.3f}% | {errs['depth']:.2e} |")
+    sel = [i for i, n in enumerate(ns) if n >= 320]
+    rows = []
+    for key, lab in (("depth", "body depth"), ("topT", "top tension"),
+                     ("seg0", "body-end segment tension")):
+        o = observed_order(np.array(ns)[sel], np.array(conv[key])[sel])
+        rows.append(check(name, f"discrete equilibrium: observed order of the {lab} error "
+                          "(N=320..1280)", o, 2.0, 0.3, kind="abs"))
+    return rows, tab, conv
+
 
 
 def _transient(sysm, n, dt=None):
