@@ -470,127 +470,210 @@ def _straight_tow_vs_n(name, sysm, sol):
 
 
 
-def _transient(sysm, n, dt=None):
+#: the common fixed-duration path of the transients' N and dt comparisons (s): turn entry
+#: (DEFAULT_TRANSITION ramp) held for TURN_S, then turn exit held for EXIT_S
+TURN_S, EXIT_S = 1200.0, 600.0
+
+
+def _transient(sysm, n, dt=None, legs=None, discrete_start=True):
     from lumped.model import LumpedOptions
     from lumped.simulate import Simulation
 
+    from .lumped_api import start_on_discrete_equilibrium
+
     opts = LumpedOptions(n_segments=n) if dt is None else LumpedOptions(n_segments=n, dt=dt)
-    sim = Simulation(sysm, None, opts, start="straight")
+    sim = Simulation(sysm, legs, opts, start="straight", compare=legs is None)
+    if discrete_start:
+        start_on_discrete_equilibrium(sim)
     return sim.run(keep_samples=True), sim
+
+
+def _default_legs(sysm, fixed: bool):
+    """The default turn entry and exit with the default rudder ramp (lumped.path
+    DEFAULT_TRANSITION): until converged, or for the fixed TURN_S and EXIT_S."""
+    from lumped.path import DEFAULT_TRANSITION, Leg
+
+    tow = sysm.tow
+    kw_t = dict(duration=TURN_S) if fixed else dict(until="converged")
+    kw_s = dict(duration=EXIT_S) if fixed else dict(until="converged")
+    return [Leg(kind="turn", radius=tow.turn_radius, direction=tow.turn,
+                transition=DEFAULT_TRANSITION, **kw_t),
+            Leg(kind="straight", transition=DEFAULT_TRANSITION, **kw_s)]
+
+
+def _top_t(s):
+    """Top tension at the vehicle from a SampleBlock, extrapolated from the two top segments
+    (1.5 T_N-1 - 0.5 T_N-2, second order; the last segment alone sits L0/2 below the vehicle,
+    a different point for each N)."""
+    return 1.5 * s.tension[:, -1] - 0.5 * s.tension[:, -2]
+
+
+def _hist_diff(a, b, l_):
+    """Sample-by-sample differences of two runs on the same fixed path (same sample times):
+    max |d depth| / l, max |d top T| / max T, max |d R0| / l (turn leg), max |d lag| (rad, turn
+    leg, wrapped), and the time of the largest top-T difference."""
+    if len(a.t) != len(b.t) or np.max(np.abs(a.t - b.t)) > 1e-6:
+        raise AssertionError("the two runs' samples are not at the same times")
+    tb = _top_t(b)
+    dT = np.abs(_top_t(a) - tb) / np.max(tb)
+    turn = (a.leg == 0) & (b.leg == 0) & np.isfinite(a.body_radius) & np.isfinite(b.body_radius)
+    dlag = np.angle(np.exp(1j * (a.lag_angle[turn] - b.lag_angle[turn])))
+    return {"depth": float(np.max(np.abs(a.body_depth - b.body_depth))) / l_,
+            "T": float(np.max(dT)), "t_T": float(a.t[np.argmax(dT)]),
+            "R": float(np.max(np.abs(a.body_radius[turn] - b.body_radius[turn]))) / l_,
+            "lag": float(np.max(np.abs(dlag)))}
 
 
 @case("transients", "Turn entry and exit (default case): histories, settling times, two N and "
       "two dt", tags=("full",), group="lumped")
 def transients(ctx):
-    """The default case (fig5: 6 kn, 1000 ft port turn) from a steady straight tow: the rudder
-    goes over at t = 0 (turn entry), the turn is held until the shape settles, then the
-    vehicle straightens (turn exit) until it settles again.  Histories of body radius (turn
-    leg), body depth, top tension and lag; settling times (body within 1e-4 l of its final
-    vehicle-frame position).  Run at N = 20 with the automatic dt, N = 20 with dt / 2, and
-    N = 40.
+    """The default case (fig5: 6 kn, 1000 ft port turn) from a steady straight tow, with the
+    default legs: the rudder ramps the path curvature over lumped.path.DEFAULT_TRANSITION =
+    30 s (turn entry), the turn is held, then the vehicle straightens over 30 s (turn exit).
+    Every run starts on the lumped model's own discrete straight-tow equilibrium
+    (lumped.equilibrium), so that what follows is the response to the path alone (see the
+    finding on lumped.initial below).
 
-    Checks (tolerances).  dt: the two histories at N = 20 agree to 1e-6 of the length in depth
-    and 1e-5 of the tension (RK4 with a step far below the stiff limit: the time-stepping error is
-    O(dt^4) and tiny; what is left is the convergence-decided leg switching, which happens at
-    the same block ends).  N: N = 20 and N = 40 agree to 0.5 % of the length in depth and 3 % of
-    the top tension at every common sample of the turn-entry leg (the steady discretization
-    errors of those two N differ by ~0.2 % in depth and 1.1 % in top tension, and the
-    transient is driven by the same physics); settling times differ by at most 10 % (the
-    settle instant depends on a threshold crossing of a slowly decaying oscillation).
+    (a) Histories and settling times: the legs run until converged (default tol 1e-4 l) at
+    N = 20 and N = 40; body radius (turn leg), depth, top tension, lag; settling times (body
+    within 1e-4 l of its final vehicle-frame position) agree to 10 % between the two N (the
+    settle instant is a threshold crossing of a slowly decaying oscillation; the decay rates
+    differ by the O(1/N^2) shape error, ~1 %).
 
-    Finding (four checks fail): the maxima come from the first seconds after t = 0, where the
-    rudder goes over instantly (path transition 0: the tow point's acceleration jumps from 0
-    to U^2/R): the top tension spikes (figure, 1.6-4.6 kN within the first ~30 s) and that
-    spike is an axial-wave response of the top segments, not converged in N or dt.  Outside
-    that start-up the histories agree (see the numbers below the table); the leg switch time
-    of the dt/2 run also differs (blocks end at different times), which shifts the exit
-    histories.  The tolerances assumed a smooth transient; with an instant rudder the
-    transient is not smooth, so the checks fail honestly.  A finite transition (path
-    transition > 0) is the physically meaningful input for such comparisons."""
+    (b) Two dt and two N on a common FIXED path: turn for 1200 s, then straight for 600 s,
+    so that the runs are compared sample by sample at the same times (legs that run "until
+    converged" end at the first block end where the test passes, which differs between runs).
+    dt: N = 20 at the automatic dt and at dt/2 agree to 1e-6 of the length in depth and 1e-5
+    of the largest top tension.  Why: RK4's error is O((omega dt)^4) per unit phase; the modes
+    that carry the transient (pendulum and transverse, periods >= 60 s) have omega dt < 1e-3,
+    so their error is < 1e-12; the axial modes near the step limit are integrated poorly but
+    are excited only by the ramp's jerk U^2 kappa / 30 s = 1e-3 m/s^3 (response ~ jerk /
+    omega^3 ~ 1e-10 m, i.e. ~1e-5 N of tension) and damped at 0.8 of critical.  N: N = 20
+    against N = 40 agree to 0.5 % of the length in depth and 3 % of the largest top tension
+    at every sample (tolerances set from the steady discretization differences of the two N:
+    ~0.2 % in depth and 1.1 % in top tension in the turn, before the run).  And the
+    difference between N and 2N falls at second order: the observed order log2(max|h20 -
+    h40| / max|h40 - h80|) of the depth, top tension and body radius histories is 2 +- 0.3
+    (the band of lumped-convergence): the shape error is O(1/N^2) and the transient is driven
+    by it.
+
+    Findings.  (1) The N = 20 vs N = 40 depth and top-tension checks fail (about 1.4 % of l
+    and 3.7 %, in the descent ~600 s into the turn, when the body sinks from 400 m to 1660 m):
+    the tolerances were set from the steady states, but the transient's O(1/N^2) error is
+    about 3x the steady one there (a small difference in the descent rate accumulates into a
+    depth difference), and the straight tow at either end of the path already differs by
+    4.2e-3 l in depth between N = 20 and 40 (straight-tow case: 3.0 % vs 1.1 % of the depth).
+    They converge at second order (N = 40 vs 80 is ~3.8x smaller: the order checks pass), so
+    this is N = 20 being coarse for a transient, not a model error.  The Richardson estimate
+    of the default N = 40's own error in these histories is (4/3) max|h40 - h80| (printed
+    below).  (2) With lumped.initial = 'steady' (the simulator's default) the run starts from
+    the CONTINUUM shape mapped to the nodes, not the discrete equilibrium, and the top tension
+    jolts in the first seconds (printed below).  That jolt, not the rudder, was the "instant-
+    rudder spike" a first version of this case reported (transition 0 and the continuum start:
+    N = 20 vs 40 differed by 27 % of T, dt vs dt/2 by 5.5e-3).  Measured separately, over the
+    first 120 s of an instant-rudder turn: from the continuum start N = 20 and 40 differ by
+    41 % of the top tension (at t = 2 s); from the discrete equilibrium by 2.6 % (the
+    straight-tow discretization offset, no spike).  For the lumped room: initial = 'steady'
+    should start on lumped.equilibrium's state."""
     name = "transients"
     sysm = system(preset("fig5"))
     l_ = sysm.cable.length
-    runs = {}
-    for key, n, fdt in (("N20", 20, None), ("N20dt2", 20, 0.5), ("N40", 40, None)):
-        if fdt is None:
-            runs[key] = _transient(sysm, n)
-        else:
-            dt0 = runs["N20"][0].dt
-            runs[key] = _transient(sysm, n, dt=dt0 * fdt)
+    # (a) until converged, default legs with the 30 s rudder
+    runs = {key: _transient(sysm, n, legs=_default_legs(sysm, fixed=False))
+            for key, n in (("N20", 20), ("N40", 40))}
     rows = []
-    a, b = runs["N20"][0].samples, runs["N20dt2"][0].samples
-    m = min(len(a), len(b))
-    ia = np.isin(np.round(a.t, 6), np.round(b.t, 6))
-    ib = np.isin(np.round(b.t, 6), np.round(a.t, 6))
-    m = min(ia.sum(), ib.sum())
-    rows.append(check(name, "dt vs dt/2 (N=20): max |d depth(t)|/l",
-                      float(np.max(np.abs(a.body_depth[ia][:m] - b.body_depth[ib][:m]))) / l_,
-                      0.0, 1e-6, kind="max"))
-    rows.append(check(name, "dt vs dt/2 (N=20): max |d top T(t)|/max T",
-                      float(np.max(np.abs(a.top_tension[ia][:m] - b.top_tension[ib][:m]))
-                            / np.max(a.top_tension)), 0.0, 1e-5, kind="max"))
-    c = runs["N40"][0].samples
-    t_end0 = min(runs["N20"][0].legs[0].t_end, runs["N40"][0].legs[0].t_end)
-    sel_a = (a.leg == 0) & (a.t <= t_end0)
-    sel_c = (c.leg == 0) & (c.t <= t_end0)
-    ta, tc = np.round(a.t[sel_a], 6), np.round(c.t[sel_c], 6)
-    common = np.intersect1d(ta, tc)
-    ka = np.isin(ta, common)
-    kc = np.isin(tc, common)
-    rows.append(check(name, "N=20 vs N=40, turn entry: max |d depth(t)|/l",
-                      float(np.max(np.abs(a.body_depth[sel_a][ka] - c.body_depth[sel_c][kc])))
-                      / l_, 0.0, 5e-3, kind="max"))
-    rows.append(check(name, "N=20 vs N=40, turn entry: max |d top T(t)|/max T",
-                      float(np.max(np.abs(a.top_tension[sel_a][ka] - c.top_tension[sel_c][kc]))
-                            / np.max(c.top_tension)), 0.0, 0.03, kind="max"))
-    late = common[common > 60.0]
-    ka2 = np.isin(ta, late)
-    kc2 = np.isin(tc, late)
-    d_late = float(np.max(np.abs(a.body_depth[sel_a][ka2] - c.body_depth[sel_c][kc2]))) / l_
-    t_late = float(np.max(np.abs(a.top_tension[sel_a][ka2] - c.top_tension[sel_c][kc2]))
-                   / np.max(c.top_tension))
-    ia2 = ia & (a.t > 60.0) & (a.leg == 0)
-    ib2 = ib & (b.t > 60.0) & (b.leg == 0)
-    m2 = min(ia2.sum(), ib2.sum())
-    dtl = float(np.max(np.abs(a.top_tension[ia2][:m2] - b.top_tension[ib2][:m2]))
-                / np.max(a.top_tension))
-    note = (f"Excluding the first 60 s after the instant rudder (turn-entry leg only): N=20 vs "
-            f"N=40 max |d depth|/l = {d_late:.2e}, max |d top T|/max T = {t_late:.2e}; dt vs "
-            f"dt/2 max |d top T|/max T = {dtl:.2e}.  (Information, not checks.)")
-    tab = ["| run | dt (s) | turn entry settle time (s) | turn exit settle time (s) | "
-           "steps | wall (s) |", "|---|---|---|---|---|---|"]
-    for key, (res, sim) in runs.items():
-        tab.append(f"| {key} | {res.dt:.5f} | {res.legs[0].settle_time:.0f} | "
-                   f"{res.legs[1].settle_time:.0f} | {res.steps} | {res.wall_seconds:.1f} |")
     for i, lab in ((0, "turn entry"), (1, "turn exit")):
         s20 = runs["N20"][0].legs[i].settle_time
         s40 = runs["N40"][0].legs[i].settle_time
         rows.append(check(name, f"{lab} settle time N=20 vs N=40", s20, s40, 0.10, unit="s"))
+    # (b) the common fixed path
+    fx = {"N20": _transient(sysm, 20, legs=_default_legs(sysm, fixed=True))}
+    fx["N20dt2"] = _transient(sysm, 20, dt=0.5 * fx["N20"][0].dt,
+                              legs=_default_legs(sysm, fixed=True))
+    for key, n in (("N40", 40), ("N80", 80)):
+        fx[key] = _transient(sysm, n, legs=_default_legs(sysm, fixed=True))
+    smp = {k: v[0].samples for k, v in fx.items()}
+    d_dt = _hist_diff(smp["N20"], smp["N20dt2"], l_)
+    d_24 = _hist_diff(smp["N20"], smp["N40"], l_)
+    d_48 = _hist_diff(smp["N40"], smp["N80"], l_)
+    rows += [check(name, "fixed path, dt vs dt/2 (N=20): max |d depth(t)|/l", d_dt["depth"], 0.0,
+                   1e-6, kind="max"),
+             check(name, "fixed path, dt vs dt/2 (N=20): max |d top T(t)|/max T", d_dt["T"], 0.0,
+                   1e-5, kind="max"),
+             check(name, "fixed path, N=20 vs N=40: max |d depth(t)|/l", d_24["depth"], 0.0,
+                   5e-3, kind="max"),
+             check(name, "fixed path, N=20 vs N=40: max |d top T(t)|/max T", d_24["T"], 0.0,
+                   0.03, kind="max")]
+    for key, lab in (("depth", "depth"), ("T", "top tension"), ("R", "body radius")):
+        o = math.log2(d_24[key] / d_48[key]) if d_48[key] > 0 else math.nan
+        rows.append(check(name, f"fixed path, observed order in N of the {lab} history "
+                          "(N=20, 40, 80)", o, 2.0, 0.3, kind="abs"))
+    # the jolt of the simulator's default start (continuum shape on the nodes), 60 s
+    from lumped.path import Leg
+
+    jolt = {}
+    for n in (20, 40):
+        res_j, _ = _transient(sysm, n, legs=[Leg(kind="straight", duration=60.0)],
+                              discrete_start=False)
+        tt = _top_t(res_j.samples)
+        jolt[n] = (float(np.min(tt)), float(np.max(tt)), float(tt[0]))
+    tab = ["| run | dt (s) | turn entry settle time (s) | turn exit settle time (s) | "
+           "steps | wall (s) |", "|---|---|---|---|---|---|"]
+    for key, (res, sim) in runs.items():
+        tab.append(f"| {key}, until converged | {res.dt:.5f} | {res.legs[0].settle_time:.0f} | "
+                   f"{res.legs[1].settle_time:.0f} | {res.steps} | {res.wall_seconds:.1f} |")
+    for key, (res, sim) in fx.items():
+        tab.append(f"| {key}, fixed path | {res.dt:.5f} | - | - | {res.steps} | "
+                   f"{res.wall_seconds:.1f} |")
+    tab2 = ["| fixed path | max /d depth//l | max /d top T//max T (at t) | max /d R0//l (turn) | "
+            "max /d lag/ (rad, turn) |", "|---|---|---|---|---|"]
+    for lab, d in (("N=20: dt vs dt/2", d_dt), ("N=20 vs N=40", d_24), ("N=40 vs N=80", d_48)):
+        tab2.append(f"| {lab} | {d['depth']:.2e} | {d['T']:.2e} ({d['t_T']:.0f} s) | "
+                    f"{d['R']:.2e} | {d['lag']:.2e} |")
+    tab2.append(f"| Richardson estimate of the N=40 error, (4/3) x (N=40 vs N=80) | "
+                f"{4 / 3 * d_48['depth']:.2e} | {4 / 3 * d_48['T']:.2e} | "
+                f"{4 / 3 * d_48['R']:.2e} | {4 / 3 * d_48['lag']:.2e} |")
+    note = ("Start-up with lumped.initial = 'steady' (continuum shape on the nodes), 60 s of "
+            "straight tow, top tension (N) min / max against its value at t = 0: " +
+            "; ".join(f"N={n}: {lo:.0f} / {hi:.0f} against {t0:.0f}"
+                      for n, (lo, hi, t0) in jolt.items()) +
+            ".  Started on the discrete equilibrium it stays constant (the runs above).")
+    _transient_figure(ctx, runs, fx)
+    return CaseResult(rows=rows, tables=["\n".join(tab), "\n".join(tab2)], text=note)
+
+
+def _transient_figure(ctx, runs, fx):
     p = plt()
-    fig, axes = p.subplots(4, 1, figsize=(8, 9), sharex=True)
-    for key, st in (("N20", "-"), ("N20dt2", "--"), ("N40", ":")):
-        s = runs[key][0].samples
-        lab = {"N20": "N=20", "N20dt2": "N=20, dt/2", "N40": "N=40"}[key]
-        axes[0].plot(s.t, s.body_radius, st, label=lab)
-        axes[1].plot(s.t, s.body_depth, st, label=lab)
-        axes[2].plot(s.t, s.top_tension / 1e3, st, label=lab)
-        axes[3].plot(s.t, np.degrees(s.lag_angle), st, label=lab)
-    res0 = runs["N20"][0]
-    for ax in axes:
-        for lg in res0.legs:
-            if math.isfinite(lg.t_start):
-                ax.axvline(lg.t_start, color="k", lw=0.6, alpha=0.5)
-            if math.isfinite(lg.settle_time):
-                ax.axvline(lg.t_start + lg.settle_time, color="g", lw=0.6, ls="--", alpha=0.6)
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel("body radius (m)")
-    axes[0].set_yscale("log")
-    axes[1].set_ylabel("body depth (m)")
-    axes[2].set_ylabel("top tension (kN)")
-    axes[3].set_ylabel("lag (deg)")
-    axes[3].set_xlabel("time (s); black: leg starts, green dashed: settled")
-    axes[0].legend(fontsize=8)
-    axes[0].set_title("fig5: turn entry at t = 0, turn exit once settled")
+    fig, axes = p.subplots(4, 2, figsize=(11, 8.5), sharex="col")
+    for col, (rr, keys) in enumerate(((runs, ("N20", "N40")),
+                                      (fx, ("N20", "N20dt2", "N40", "N80")))):
+        for key in keys:
+            s = rr[key][0].samples
+            st = {"N20": "-", "N20dt2": "--", "N40": ":", "N80": "-."}[key]
+            lab = {"N20": "N=20", "N20dt2": "N=20, dt/2", "N40": "N=40", "N80": "N=80"}[key]
+            ax = axes[:, col]
+            ax[0].plot(s.t, s.body_radius, st, label=lab)
+            ax[1].plot(s.t, s.body_depth, st, label=lab)
+            ax[2].plot(s.t, _top_t(s) / 1e3, st, label=lab)
+            ax[3].plot(s.t, np.degrees(s.lag_angle), st, label=lab)
+        res0 = rr[keys[0]][0]
+        for ax in axes[:, col]:
+            for lg in res0.legs:
+                if math.isfinite(lg.t_start):
+                    ax.axvline(lg.t_start, color="k", lw=0.6, alpha=0.5)
+                if col == 0 and math.isfinite(lg.settle_time):
+                    ax.axvline(lg.t_start + lg.settle_time, color="g", lw=0.6, ls="--",
+                               alpha=0.6)
+            ax.grid(alpha=0.3)
+        axes[0, col].set_yscale("log")
+        axes[0, col].legend(fontsize=7)
+    axes[0, 0].set_title("until converged (green dashed: settled)", fontsize=9)
+    axes[0, 1].set_title(f"fixed path: turn {TURN_S:.0f} s, straight {EXIT_S:.0f} s", fontsize=9)
+    for r, lab in enumerate(("body radius (m)", "body depth (m)", "top tension (kN)",
+                             "lag (deg)")):
+        axes[r, 0].set_ylabel(lab)
+    for c in range(2):
+        axes[3, c].set_xlabel("time (s); black: leg starts")
+    fig.suptitle("fig5: turn entry at t = 0 (30 s rudder ramp), turn exit", fontsize=10)
     fig.tight_layout()
     ctx.savefig(fig, "histories")
-    return CaseResult(rows=rows, tables=["\n".join(tab)], text=note)
