@@ -100,8 +100,20 @@ def whirl_bessel(ctx):
     (R0/l)^2 < 1e-8 at these amplitudes (R0 < 20 mm); the gain near the critical speed amplifies
     both by at most 1/(1 - Omega/Omega_1) = 20.  1e-5 thus bounds them with margin while a
     wrong end condition (e.g. no end mass in the body's radial balance) or a wrong centripetal
-    term would show at the percent level.  The lumped model does not enter: in vacuum nothing
-    damps the transverse transient, so a time-domain run never settles."""
+    term would show at the percent level.
+
+    The lumped model enters through its discrete steady state (lumped.equilibrium: Newton in
+    the turning frame), not the time domain: in vacuum nothing damps the transverse transient,
+    so a time-domain run never settles.  Its cable is made nearly inextensible (EA = 1e9 N,
+    strain m g (l + a) / EA = 1.1e-6) so that the linear inextensible theory applies: the
+    strain shifts the gain by ~5 x strain near Omega_1 (measured at the default EA), ~6e-6.
+    Checks: (a) at N = 320 the gain R0/R_l within 1e-4 relative of Bessel at each speed: the
+    O(1/N^2) discretization error extrapolated from N = 40 (2.3e-3 at 0.95 Omega_1) is 3.5e-5
+    at N = 320, plus the strain's 6e-6; 1e-4 is ~2.5x that.  (b) The observed order of the
+    gain error over N = 40..320 at 0.95 Omega_1 is 2 +- 0.3 (the band of lumped-convergence);
+    only there does the discretization error stay well above the strain's floor at every N.
+    (A stiffer EA, 1e10 N, makes Newton stop on a small step with a residual of 1e-4 m/s^2 and
+    a wrong R0 at N = 80: a finding for lumped.equilibrium's stopping rule.)"""
     name = "whirl-bessel"
     from .common import steady
 
@@ -123,6 +135,9 @@ def whirl_bessel(ctx):
         ax.plot(ref, s, "k-", lw=3, alpha=0.3)
         ax.plot(pr.R / r_l, s, "--", label=f"steady, {frac} Omega_1")
     ax.plot([], [], "k-", lw=3, alpha=0.3, label="Bessel (linear theory)")
+    if lumped_available():
+        lrows, tab = _whirl_lumped(name, a, l_, r_l, om1, ax)
+        rows += lrows
     ax.set_xlabel("R(s) / R_l")
     ax.set_ylabel("s from the body (m)")
     ax.set_title("whirling chain, end mass a = 10 m, vacuum")
@@ -130,7 +145,47 @@ def whirl_bessel(ctx):
     ax.grid(alpha=0.3)
     fig.tight_layout()
     ctx.savefig(fig, "shapes")
-    return CaseResult(rows=rows)
+    return CaseResult(rows=rows, tables=["\n".join(tab)] if lumped_available() else [])
+
+
+#: N, nearly inextensible EA of the lumped whirl (see whirl-bessel)
+WHIRL_EA = 1e9
+
+
+def _whirl_lumped_eq(a, l_, r_l, om, n):
+    from lumped.equilibrium import equilibrium
+    from lumped.model import LumpedOptions
+
+    raw = _whirl_raw(a / l_, om, r_l, length=l_)
+    raw["cable"]["EA"] = WHIRL_EA
+    return equilibrium(system(raw), n, options=LumpedOptions(n_segments=n, EA=WHIRL_EA))
+
+
+def _whirl_lumped(name, a, l_, r_l, om1, ax):
+    from .common import observed_order
+
+    ns = [40, 80, 160, 320]
+    rows = []
+    tab = ["| Omega / Omega_1 | Bessel gain | " + " | ".join(f"lumped N={n} error" for n in ns) +
+           " |", "|---" * (2 + len(ns)) + "|"]
+    for frac in (0.5, 0.8, 0.95):
+        gain = A.bessel_gain(l_, a, frac * om1, G)
+        errs, eq = [], None
+        for n in ns:
+            eq = _whirl_lumped_eq(a, l_, r_l, frac * om1, n)
+            errs.append(abs(eq.body_radius / r_l / gain - 1.0))
+        tab.append(f"| {frac} | {gain:.6f} | " + " | ".join(f"{e:.2e}" for e in errs) + " |")
+        rows.append(check(name, f"lumped equilibrium N=320: R0/R_l at {frac} Omega_1",
+                          eq.body_radius / r_l, gain, 1e-4))
+        if frac == 0.95:
+            rows.append(check(name, "lumped equilibrium: observed order of the gain error at "
+                              "0.95 Omega_1 (N=40..320)", observed_order(ns, errs), 2.0, 0.3,
+                              kind="abs"))
+        e20 = _whirl_lumped_eq(a, l_, r_l, frac * om1, 20)
+        R = np.hypot(e20.r[:, 0], e20.r[:, 2] - e20.cz) / r_l
+        ax.plot(R, np.linspace(0.0, l_, len(R)), "o", ms=3, color="0.3",
+                label="lumped equilibrium N=20" if frac == 0.5 else None)
+    return rows, tab
 
 
 @case("whirl-critical", "Kolodner's critical speeds, the end-mass shift, several solutions",
@@ -153,7 +208,16 @@ def whirl_critical(ctx):
        (0.01 kg/m^3, drag keeps the cable off the axis so that the solutions below the axis are
        reachable), R_l = 0.5 m: exactly one steady solution at 0.95 Omega_1 and exactly three
        at 1.05 Omega_1 (the small anti-phase one, and two large ones born at a fold).  Counts
-       are exact (tolerance 0)."""
+       are exact (tolerance 0).
+    5. Through the lumped model's discrete steady state (lumped.equilibrium; the time domain
+       cannot settle in vacuum): (a) its Omega_1 by the same 1/gain extrapolation at N = 160
+       (EA = 1e9 N as in whirl-bessel): tolerance 1e-3 as for the steady solver (extrapolation
+       ~1e-4; the discretization moves the gain at 0.99 Omega_1 by ~1e-4 relative, Omega by
+       1e-2 of that).  (b) The three solutions at 1.05 Omega_1: Newton started from each
+       continuum solution at N = 80 lands on three distinct discrete equilibria (their R0
+       pairwise more than 1 m apart: exact), each within 1 % of R0 of the elastic steady
+       solution with the same EA (the O(1/N^2) gain error at N = 80 is ~6e-4 at 0.95 Omega_1
+       (whirl-bessel) and grows toward the fold; 1 % leaves that room)."""
     name = "whirl-critical"
     from .common import steady
 
@@ -192,6 +256,8 @@ def whirl_critical(ctx):
                       kind="abs"))
     rows.append(check(name, "solutions at 1.05 Omega_1 (thin fluid)", counts[1.05], 3, 0,
                       kind="abs"))
+    if lumped_available():
+        rows += _critical_lumped(name, a, l_, r_l, om1, fr, sols_plot[1.05])
     # figure: critical speeds and the three solutions
     p = plt()
     fig, (a1, a2) = p.subplots(1, 2, figsize=(9, 4.2))
@@ -226,6 +292,36 @@ def whirl_critical(ctx):
         tab.append(f"| {n + 1} | {kol[n]:.8f} | {fe0[n]:.8f} | {det[n]:.8f} | {fe[n]:.8f} | "
                    f"{100 * (det[n] / kol[n] - 1):+.3f}% |")
     return CaseResult(rows=rows, tables=["\n".join(tab)])
+
+
+def _critical_lumped(name, a, l_, r_l, om1, fr, sols):
+    """Check 5 of whirl-critical (lumped discrete equilibrium)."""
+    from dataclasses import replace
+
+    from lumped.equilibrium import equilibrium
+
+    from .common import steady
+
+    inv = [r_l / _whirl_lumped_eq(a, l_, r_l, f * om1, 160).body_radius for f in fr]
+    om_est = fr[1] * om1 + (0.0 - inv[1]) * (fr[1] - fr[0]) * om1 / (inv[1] - inv[0])
+    rows = [check(name, "lumped equilibrium N=160: Omega_1 (1/gain -> 0)", om_est, om1, 1e-3,
+                  unit="rad/s")]
+    sysm = system(_whirl_raw(a / l_, 1.05 * om1, 0.5, rho=0.01, length=l_))
+    r0 = []
+    elastic = None
+    for k, s_ in enumerate(sols):
+        eq = equilibrium(sysm, 80, solution=s_)
+        if elastic is None:  # the elastic steady solutions with the lumped model's EA
+            elastic = steady(replace(sysm, cable=replace(sysm.cable, EA=eq.disc.EA)),
+                             elastic=True, added_mass="morison").solutions
+        r0.append(eq.body_radius)
+        ref = min((e.R0 for e in elastic), key=lambda x: abs(x - s_.R0))
+        rows.append(check(name, f"lumped equilibrium N=80 from solution {k + 1} at 1.05 Omega_1: "
+                          "R0 vs elastic steady", eq.body_radius, ref, 0.01, unit="m"))
+    gaps = [abs(x - y) for i, x in enumerate(r0) for y in r0[i + 1:]]
+    rows.append(check(name, "lumped equilibria at 1.05 Omega_1: distinct (R0 pairwise > 1 m)",
+                      float(sum(g > 1.0 for g in gaps)), float(len(gaps)), 0, kind="abs"))
+    return rows
 
 
 @case("critical-angle", "Critical angle of a long cable in straight tow", group="analytic")
