@@ -39,39 +39,24 @@ from .kernel import rhs
 # ----------------------------------------------------------------------------- 3x3 helpers
 @njit
 def inv3(a, out):
-    """out = a^-1 for a 3x3 matrix (Gauss-Jordan with partial pivoting).  Returns False if
-    singular."""
-    m = np.empty((3, 6))
-    for i in range(3):
-        for j in range(3):
-            m[i, j] = a[i, j]
-            m[i, 3 + j] = 1.0 if i == j else 0.0
-    for c in range(3):
-        p = c
-        best = abs(m[c, c])
-        for i in range(c + 1, 3):
-            if abs(m[i, c]) > best:
-                best = abs(m[i, c])
-                p = i
-        if best == 0.0 or not math.isfinite(best):
-            return False
-        if p != c:
-            for j in range(6):
-                tmp = m[c, j]
-                m[c, j] = m[p, j]
-                m[p, j] = tmp
-        piv = 1.0 / m[c, c]
-        for j in range(6):
-            m[c, j] *= piv
-        for i in range(3):
-            if i != c:
-                f = m[i, c]
-                if f != 0.0:
-                    for j in range(6):
-                        m[i, j] -= f * m[c, j]
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = m[i, 3 + j]
+    """out = a^-1 for a 3x3 matrix (cofactors over the determinant; allocation-free).
+    Returns False if singular or non-finite."""
+    c00 = a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1]
+    c01 = a[1, 2] * a[2, 0] - a[1, 0] * a[2, 2]
+    c02 = a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0]
+    det = a[0, 0] * c00 + a[0, 1] * c01 + a[0, 2] * c02
+    if det == 0.0 or not math.isfinite(det):
+        return False
+    idet = 1.0 / det
+    out[0, 0] = c00 * idet
+    out[1, 0] = c01 * idet
+    out[2, 0] = c02 * idet
+    out[0, 1] = (a[0, 2] * a[2, 1] - a[0, 1] * a[2, 2]) * idet
+    out[1, 1] = (a[0, 0] * a[2, 2] - a[0, 2] * a[2, 0]) * idet
+    out[2, 1] = (a[0, 1] * a[2, 0] - a[0, 0] * a[2, 1]) * idet
+    out[0, 2] = (a[0, 1] * a[1, 2] - a[0, 2] * a[1, 1]) * idet
+    out[1, 2] = (a[0, 2] * a[1, 0] - a[0, 0] * a[1, 2]) * idet
+    out[2, 2] = (a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]) * idet
     return True
 
 
@@ -268,21 +253,25 @@ def tension_blocks(r, v, prm, kr, kv):
     on node j+1) with respect to the segment vector Delta = r_{j+1} - r_j and its rate:
     kr[j] = tau g^T + (T / L)(I - tau tau^T), g = dT/dDelta = (EA / L0) tau
     + (c_int / L0)(I - tau tau^T) dv / L  (N/m);  kv[j] = (c_int / L0) tau tau^T (N s/m).
-    Zero where the segment is slack (T = 0: the tension-only kink, taken one-sided)."""
+    Zero where the segment is slack (T = 0: the tension-only kink, taken one-sided).
+    Allocation-free (it runs at every Newton stage of the stepper)."""
     n = r.shape[0] - 1
     ea = prm[K.I_EA]
     cint = prm[K.I_CINT]
     l0 = prm[K.I_L0]
     for j in range(n):
-        d = np.empty(3)
-        dv = np.empty(3)
-        for a in range(3):
-            d[a] = r[j + 1, a] - r[j, a]
-            dv[a] = v[j + 1, a] - v[j, a]
-        L = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-        t = d / L
+        d0 = r[j + 1, 0] - r[j, 0]
+        d1 = r[j + 1, 1] - r[j, 1]
+        d2 = r[j + 1, 2] - r[j, 2]
+        w0 = v[j + 1, 0] - v[j, 0]
+        w1 = v[j + 1, 1] - v[j, 1]
+        w2 = v[j + 1, 2] - v[j, 2]
+        L = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        t0 = d0 / L
+        t1 = d1 / L
+        t2 = d2 / L
         eps = L / l0 - 1.0
-        ldot = t[0] * dv[0] + t[1] * dv[1] + t[2] * dv[2]
+        ldot = t0 * w0 + t1 * w1 + t2 * w2
         ten = ea * eps + cint * ldot / l0 if eps > 0.0 else 0.0
         if ten <= 0.0:
             for a in range(3):
@@ -291,13 +280,20 @@ def tension_blocks(r, v, prm, kr, kv):
                     kv[j, a, b] = 0.0
             continue
         # g = (EA/L0) tau + (c_int/L0) (dv - ldot tau) / L
-        g = np.empty(3)
+        c1 = ea / l0
+        c2 = cint / (l0 * L)
+        g0 = c1 * t0 + c2 * (w0 - ldot * t0)
+        g1 = c1 * t1 + c2 * (w1 - ldot * t1)
+        g2 = c1 * t2 + c2 * (w2 - ldot * t2)
+        tl = ten / L
+        cv = cint / l0
         for a in range(3):
-            g[a] = ea / l0 * t[a] + cint / l0 * (dv[a] - ldot * t[a]) / L
-        for a in range(3):
+            ta = t0 if a == 0 else (t1 if a == 1 else t2)
             for b in range(3):
-                kr[j, a, b] = t[a] * g[b] + ten / L * ((1.0 if a == b else 0.0) - t[a] * t[b])
-                kv[j, a, b] = cint / l0 * t[a] * t[b]
+                tb = t0 if b == 0 else (t1 if b == 1 else t2)
+                gb = g0 if b == 0 else (g1 if b == 1 else g2)
+                kr[j, a, b] = ta * gb + tl * ((1.0 if a == b else 0.0) - ta * tb)
+                kv[j, a, b] = cv * ta * tb
 
 
 @njit
@@ -416,8 +412,21 @@ def assemble(r, v, prm, s_lo_r, s_di_r, s_up_r, s_lo_v, s_di_v, s_up_v, lo_r, di
              lo_v, di_v, up_v, with_v, rigid, omega):
     """A_r (and A_v) = M(r)^-1 (soft force blocks + analytic tension blocks at (r, v))."""
     n = r.shape[0] - 1
-    m0 = np.empty((n, 3, 3))
-    minv = np.empty((n, 3, 3))
+    ws = np.empty((4, n, 3, 3))
+    assemble_ws(r, v, prm, s_lo_r, s_di_r, s_up_r, s_lo_v, s_di_v, s_up_v, lo_r, di_r, up_r,
+                lo_v, di_v, up_v, with_v, rigid, omega, ws)
+
+
+@njit
+def assemble_ws(r, v, prm, s_lo_r, s_di_r, s_up_r, s_lo_v, s_di_v, s_up_v, lo_r, di_r, up_r,
+                lo_v, di_v, up_v, with_v, rigid, omega, ws):
+    """assemble with a caller's workspace ws (4, n, 3, 3): no allocation (the stepper calls it
+    at the predictor of every implicit stage)."""
+    n = r.shape[0] - 1
+    m0 = ws[0]
+    minv = ws[1]
+    kr = ws[2]
+    kv = ws[3]
     mass_blocks(r, prm, m0)
     for i in range(n):
         inv3(m0[i], minv[i])
@@ -431,8 +440,6 @@ def assemble(r, v, prm, s_lo_r, s_di_r, s_up_r, s_lo_v, s_di_v, s_up_v, lo_r, di
                     di_v[i, a, b] = s_di_v[i, a, b]
                     up_v[i, a, b] = s_up_v[i, a, b]
     # --- analytic tension part, in force units, then M^-1 on every block row
-    kr = np.empty((n, 3, 3))
-    kv = np.empty((n, 3, 3))
     tension_blocks(r, v, prm, kr, kv)
     if rigid:
         # d/dr through v: kv W with W = Omega [J x]:  (W x)_x = Omega x_z, (W x)_z = -Omega x_x
@@ -517,10 +524,12 @@ E3 = 2.0 * D_TR / 3.0
 
 NEWTON_TOL = 1e-2  # Newton stops when its last correction is below this fraction of tol
 MAXIT = 12
+TEN_TOL = 1e-5  # Newton stops when its last axial correction is below this of max tension
 
 # internal state vector `ist` carried between blocks (float64)
-(S_H, S_TOL, S_LEN, S_STEPS, S_REJECT, S_NFAIL, S_NJAC, S_NRHS, S_HMIN, S_HMAX) = range(10)
-N_IST = 10
+(S_H, S_TOL, S_LEN, S_STEPS, S_REJECT, S_NFAIL, S_NJAC, S_NRHS, S_HMIN, S_HMAX,
+ S_NREF) = range(11)
+N_IST = 11
 
 
 def new_state(length: float, tol: float = 1e-5, h0: float = 0.05, hmax: float = math.inf,
@@ -556,20 +565,50 @@ def _newton_matrix(lo_r, di_r, up_r, lo_v, di_v, up_v, dh, lo, di, up, sinv, cp)
 
 
 @njit
-def _stage(r, v, rb, vb, dh, ts, prm, pieces, table, y0, acc, ten, lo, sinv, cp, g, vst,
-           scale, maxit):
-    """Solve the implicit stage r = rb + dh v, v = vb + dh a(ts, r, v) for v (Newton with the
-    factored matrix; v holds the predictor on entry).  Returns (code, iterations, emax):
-    code 0 converged, 1 diverging/slow, 2 non-finite."""
+def _refresh(r, v, prm, sj, jm, ws, dh, lo, di, up, sinv, cp):
+    """Newton matrix at the iterate (r, v): the analytic axial blocks follow the segments'
+    current directions (soft blocks sj kept), then I - dh A_v - dh^2 A_r is factored."""
+    assemble_ws(r, v, prm, sj[0], sj[1], sj[2], sj[3], sj[4], sj[5], jm[0], jm[1], jm[2],
+                jm[3], jm[4], jm[5], True, False, 0.0, ws)
+    return _newton_matrix(jm[0], jm[1], jm[2], jm[3], jm[4], jm[5], dh, lo, di, up, sinv, cp)
+
+
+@njit
+def _stage(r, v, rb, vb, dh, ts, prm, pieces, table, y0, acc, ten, lo, di, up, sinv, cp, g,
+           vst, scale, maxit, sj, jm, ws, rt, dten):
+    """Solve the implicit stage r = rb + dh v, v = vb + dh a(ts, r, v) for v (v holds the
+    predictor on entry).
+
+    Newton matrix: the stiff axial part is assembled at the predictor (and again at the
+    iterate whenever the contraction is slower than 1/4).  Why: the axial stiffness EA / L0
+    is ~ EA / T times the transverse (geometric) stiffness T / L, so a segment that has
+    turned by an angle alpha since the matrix was formed leaves an error EA alpha / L0 in it;
+    modified Newton then contracts only by ~ alpha^2 EA / T, i.e. it diverges once the
+    segments turn by more than sqrt(T / EA) (~0.01 rad for the paper's steel cable) within a
+    step -- the cause of most step failures with a Jacobian frozen at the step start.
+    Returns (code, iterations, emax, refreshes): code 0 converged, 1 diverging/slow,
+    2 non-finite or singular."""
     n = r.shape[0] - 1
     prev = math.inf
+    ratio = 0.0
     emax = 0.0
-    rt = np.empty_like(r)
+    nref = 0
+    for i in range(n):
+        for c in range(3):
+            r[i, c] = rb[i, c] + dh * v[i, c]
+    _vehicle(pieces, table, y0, ts, r, v, vst)
+    if not _refresh(r, v, prm, sj, jm, ws, dh, lo, di, up, sinv, cp):
+        return 2, 0, emax, 1
+    nref += 1
     for it in range(maxit):
         for i in range(n):
             for c in range(3):
                 r[i, c] = rb[i, c] + dh * v[i, c]
         _vehicle(pieces, table, y0, ts, r, v, vst)
+        if it > 0 and prev > 0.0 and ratio > 0.25 and it < maxit - 1:
+            if not _refresh(r, v, prm, sj, jm, ws, dh, lo, di, up, sinv, cp):
+                return 2, it, emax, nref
+            nref += 1
         emax = rhs(r, v, prm, acc, ten)
         for i in range(n):
             for c in range(3):
@@ -588,10 +627,30 @@ def _stage(r, v, rb, vb, dh, ts, prm, pieces, table, y0, acc, ten, lo, sinv, cp,
                 e = (vn - v[i, c]) * dh / scale
                 v[i, c] = vn
                 s += e * e
-        dnorm = math.sqrt(s / (3 * n))
+        # the axial part in its own norm: a correction dL of a segment's length changes its
+        # tension by EA dL / L0, so it is measured against dten (N), not against tol * l
+        # (at tol = 1e-4 of l, 1e-2 tol l of stretch on a steel cable is ~100 % of the
+        # tension: the stiff modes were left unconverged and the step size collapsed)
+        ax = 0.0
+        for j in range(n):
+            a0 = r[j + 1, 0] - r[j, 0]
+            a1 = r[j + 1, 1] - r[j, 1]
+            a2 = r[j + 1, 2] - r[j, 2]
+            b0 = rt[j + 1, 0] - rt[j, 0]
+            b1 = rt[j + 1, 1] - rt[j, 1]
+            b2 = rt[j + 1, 2] - rt[j, 2]
+            dl = abs(math.sqrt(a0 * a0 + a1 * a1 + a2 * a2) - math.sqrt(b0 * b0 + b1 * b1
+                                                                        + b2 * b2))
+            if dl > ax:
+                ax = dl
+        ax *= prm[K.I_EA] / prm[K.I_L0] / dten
+        dnorm = max(math.sqrt(s / (3 * n)), ax)
         if not math.isfinite(dnorm):
-            return 2, it + 1, emax
-        if dnorm < NEWTON_TOL:
+            return 2, it + 1, emax, nref
+        ratio = dnorm / prev if prev > 0.0 and math.isfinite(prev) else 0.0
+        # converged: the next correction (~ ratio dnorm / (1 - ratio)) is negligible
+        if dnorm < NEWTON_TOL or (it > 0 and ratio < 0.5
+                                  and dnorm * ratio / (1.0 - ratio) < 0.1 * NEWTON_TOL):
             # the stage derivative from the implicit relation, not from rhs at the last
             # iterate: a Newton residual left in the stiff axial modes is then not fed into
             # the next stage (Shampine's practice for stiff ESDIRK codes)
@@ -600,11 +659,11 @@ def _stage(r, v, rb, vb, dh, ts, prm, pieces, table, y0, acc, ten, lo, sinv, cp,
                     r[i, c] = rb[i, c] + dh * v[i, c]
                     acc[i, c] = (v[i, c] - vb[i, c]) / dh
             _vehicle(pieces, table, y0, ts, r, v, vst)
-            return 0, it + 1, emax
-        if it > 2 and dnorm > 0.9 * prev:
-            return 1, it + 1, emax
+            return 0, it + 1, emax, nref
+        if (it > 1 and ratio > 0.9) or (it > 0 and ratio > 2.0):
+            return 1, it + 1, emax, nref
         prev = dnorm
-    return 1, maxit, emax
+    return 1, maxit, emax, nref
 
 
 @njit
@@ -683,7 +742,6 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
     sinv = np.zeros((nseg, 3, 3))
     cp = np.zeros((nseg, 3, 3))
     vst = np.empty(10)
-    t_asm = math.nan
     t = t_origin + step0 * dt
     t_end = t_origin + (step0 + nsteps) * dt
     next_step = (step0 // k_out + 1) * k_out  # next global step with a sample
@@ -694,12 +752,26 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
         return K.BLOWUP_STRETCH, 0, 0
     have_jac = False
     fresh = False
-    h_fact = -1.0
     nsamp = 0
     code = K.OK
+    sj = (s_lo_r, s_di_r, s_up_r, s_lo_v, s_di_v, s_up_v)
+    jm = (lo_r, di_r, up_r, lo_v, di_v, up_v)
+    ws = np.empty((4, nseg, 3, 3))
+    rt = np.empty_like(r)
+    ten0 = np.empty(nseg)
+    ten1 = np.empty(nseg)
+    for i in range(nseg):
+        ten0[i] = ten[i]
+    vp = np.empty_like(r)
+    accp = np.empty_like(r)
+    hp = 0.0
+    have_prev = False  # vp, accp: the previous step's start (for the predictor)
+    hcap = math.inf  # step cap after a Newton failure, relaxed by 1.05 per accepted step
     while t < t_end - 1e-12 * max(1.0, abs(t_end)):
         if h > hmax:
             h = hmax
+        if h > hcap:
+            h = hcap
         last = False
         hs = h
         if t + hs >= t_end - 1e-9 * hs:
@@ -712,30 +784,33 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
             ist[S_NRHS] += 19
             have_jac = True
             fresh = True
-            t_asm = math.nan
-        if t_asm != t:
-            # the stiff axial part follows the cable's current directions, every step
-            assemble(r, v, prm, s_lo_r, s_di_r, s_up_r, s_lo_v, s_di_v, s_up_v, lo_r, di_r,
-                     up_r, lo_v, di_v, up_v, True, False, 0.0)
-            t_asm = t
-            h_fact = -1.0
         dh = D_TR * hs
-        if dh != h_fact:
-            if not _newton_matrix(lo_r, di_r, up_r, lo_v, di_v, up_v, dh, lo, di, up, sinv,
-                                  cp):
-                code = K.BLOWUP_NAN
-                break
-            h_fact = dh
+        # axial Newton tolerance / NEWTON_TOL: TEN_TOL of the largest tension (N)
+        tmx = abs(prm[K.I_WB]) + abs(prm[K.I_WSEG]) * nseg
+        for i in range(nseg):
+            if ten0[i] > tmx:
+                tmx = ten0[i]
+        dten = TEN_TOL / NEWTON_TOL * tmx
         # ---- stage 2: trapezoid to t + gamma h
         t2 = t + GAMMA * hs
+        th2 = 1.0 + GAMMA * hs / hp if have_prev else 0.0
         for i in range(nseg):
             for c in range(3):
                 rb[i, c] = r[i, c] + dh * v[i, c]
                 vb[i, c] = v[i, c] + dh * acc0[i, c]
-                v2[i, c] = v[i, c] + GAMMA * hs * acc0[i, c]  # predictor
-        st, its, em2 = _stage(r2, v2, rb, vb, dh, t2, prm, pieces, table, y0, acc2, ten, lo,
-                              sinv, cp, g, vst, scale, MAXIT)
+                if have_prev:
+                    # predictor: the previous step's cubic Hermite (v, acc at both of its
+                    # ends) extrapolated to t + gamma h -- an explicit Euler predictor is
+                    # metres off at the long steps a settled turn allows, and Newton on the
+                    # quadratic drag then diverges
+                    v2[i, c] = _hermite(th2, hp, vp, accp, v, acc0, i, c)
+                else:
+                    v2[i, c] = v[i, c] + GAMMA * hs * acc0[i, c]
+        st, its, em2, nref = _stage(r2, v2, rb, vb, dh, t2, prm, pieces, table, y0, acc2,
+                                    ten, lo, di, up, sinv, cp, g, vst, scale, MAXIT, sj, jm,
+                                    ws, rt, dten)
         ist[S_NRHS] += its
+        ist[S_NREF] += nref
         slow = its > 4
         if st == 0:
             # ---- stage 3: BDF2 to t + h
@@ -744,21 +819,24 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
                     rb[i, c] = r[i, c] + W_TR * hs * (v[i, c] + v2[i, c])
                     vb[i, c] = v[i, c] + W_TR * hs * (acc0[i, c] + acc2[i, c])
                     v3[i, c] = v[i, c] + (v2[i, c] - v[i, c]) / GAMMA  # predictor
-            st, its, em3 = _stage(r3, v3, rb, vb, dh, t + hs, prm, pieces, table, y0, acc3,
-                                  ten, lo, sinv, cp, g, vst, scale, MAXIT)
+            st, its, em3, nref = _stage(r3, v3, rb, vb, dh, t + hs, prm, pieces, table, y0,
+                                        acc3, ten, lo, di, up, sinv, cp, g, vst, scale, MAXIT,
+                                        sj, jm, ws, rt, dten)
             ist[S_NRHS] += its
+            ist[S_NREF] += nref
             slow = slow or its > 4
         if st != 0:
             ist[S_NFAIL] += 1
             if not fresh:
-                have_jac = False  # retry the step with a fresh Jacobian
+                have_jac = False  # retry the step with fresh soft blocks
                 continue
-            h = 0.25 * hs
+            h = 0.5 * hs
+            hcap = 0.7 * hs
             if h < hmin:
                 code = K.BLOWUP_NAN
                 break
             continue
-        # ---- error estimate, filtered by (I - d h J)^-1
+        # ---- error estimate, filtered by (I - d h J)^-1 (J and its factors: stage 3's)
         for i in range(nseg):
             for c in range(3):
                 er[i, c] = hs * (E1 * v[i, c] + E2 * v2[i, c] + E3 * v3[i, c])
@@ -792,8 +870,14 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
         if max(em2, em3) > lim:
             code = K.BLOWUP_STRETCH
             break
-        # ---- accepted: samples inside (t, t + hs]
+        # ---- accepted.  Tensions at the step end from the rhs at the new state
         t_new = t + hs
+        _vehicle(pieces, table, y0, t_new, r3, v3, vst)
+        rhs(r3, v3, prm, accs, ten1)
+        ist[S_NRHS] += 1
+        # samples inside (t, t + hs]: positions and velocities by cubic Hermite
+        # interpolation; tensions linearly between the step ends (interpolated positions
+        # would carry strain errors of the interpolation times EA)
         while nsamp < out_r.shape[0] and next_step <= step0 + nsteps:
             ts = t_origin + next_step * dt
             if ts > t_new + 1e-9 * hs and not (last and next_step == step0 + nsteps):
@@ -806,25 +890,31 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
                     rs[i, c] = _hermite(theta, hs, r, v, r3, v3, i, c)
                     vs_[i, c] = _hermite(theta, hs, v, acc0, v3, acc3, i, c)
             _vehicle(pieces, table, y0, ts, rs, vs_, vst)
-            rhs(rs, vs_, prm, accs, ten)
             for i in range(n):
                 for c in range(3):
                     out_r[nsamp, i, c] = rs[i, c]
                     out_v[nsamp, i, c] = vs_[i, c]
             for i in range(nseg):
-                out_ten[nsamp, i] = ten[i]
+                out_ten[nsamp, i] = (1.0 - theta) * ten0[i] + theta * ten1[i]
             out_step[nsamp] = next_step
             nsamp += 1
             next_step += k_out
         for i in range(nseg):
+            ten0[i] = ten1[i]
             for c in range(3):
+                vp[i, c] = v[i, c]
+                accp[i, c] = acc0[i, c]
                 r[i, c] = r3[i, c]
                 v[i, c] = v3[i, c]
                 acc0[i, c] = acc3[i, c]
+        hp = hs
+        have_prev = True
         t = t_new
         _vehicle(pieces, table, y0, t, r, v, vst)
         ist[S_STEPS] += 1
         fresh = False
+        if hcap < math.inf:
+            hcap *= 1.05
         if slow:
             have_jac = False
         if not last:
