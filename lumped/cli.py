@@ -32,8 +32,15 @@ def register(subparsers) -> None:
     add_scenario_arguments(p)
     g = p.add_argument_group("lumped model and solver (also in the scenario's [lumped] table)")
     g.add_argument("-n", "--segments", metavar="N", help="number of segments (default 40)")
+    g.add_argument("--stepper", choices=("rk4", "implicit"),
+                   help="time stepper: rk4 (fixed step at the axial stability limit; default) "
+                        "or implicit (TR-BDF2 with error control: steps follow the motion, "
+                        "typically 10-100x faster)")
+    g.add_argument("--step-tol", dest="step_tol", metavar="X",
+                   help="implicit stepper: local error per step, fraction of the cable length "
+                        "(default 1e-5)")
     g.add_argument("--dt", help="time step, e.g. 5ms (default: automatic from the highest "
-                                "axial mode)")
+                                "axial mode); with --stepper implicit: the largest step")
     g.add_argument("--output-interval", dest="output_interval", metavar="DT",
                    help="time between samples (default 1 s)")
     g.add_argument("--tol", help="convergence tolerance, fraction of the cable length "
@@ -104,12 +111,15 @@ def _opt_overrides(args) -> dict[str, Any]:
         except ValueError:
             raise InputError("--segments", args.segments, "a whole number >= 1") from None
     for flag, key, kind in (("dt", "dt", "time"), ("output_interval", "output_interval", "time"),
-                            ("max_time", "max_time", "time"), ("tol", "tol", "dimensionless")):
+                            ("max_time", "max_time", "time"), ("tol", "tol", "dimensionless"),
+                            ("step_tol", "step_tol", "dimensionless")):
         v = getattr(args, flag)
         if v is not None:
             over[key] = parse(v, kind, "--" + flag.replace("_", "-"))
     if args.initial is not None:
         over["initial"] = args.initial
+    if args.stepper is not None:
+        over["stepper"] = args.stepper
     return over
 
 
@@ -167,10 +177,17 @@ def _fmt(x: float, unit: str = "", nd: int = 4) -> str:
 def _print_summary(res, sim, out=None) -> None:
     out = out or sys.stdout
     d = sim.disc
+    if res.stepper_stats is not None:
+        st = res.stepper_stats
+        how = (f"implicit (TR-BDF2, step tol {sim.options.step_tol:.0e} of the length), "
+               f"{st['steps']} steps ({st['rejected']} rejected, {st['newton_failures']} "
+               f"Newton retries)")
+    else:
+        how = f"RK4 dt = {sim.dt:.4g} s, {res.steps} steps"
     print(f"towline simulate: {sim.system.name or 'scenario'}; {d.n_segments} segments, "
           f"EA = {d.EA:.4g} N{' (default E = 1e11 Pa x A)' if d.EA_default else ''}, "
-          f"dt = {sim.dt:.4g} s, {res.steps} steps in {res.wall_seconds:.1f} s wall "
-          f"(jit {res.compile_seconds:.1f} s)", file=out)
+          f"{how} in {res.wall_seconds:.1f} s wall (jit {res.compile_seconds:.1f} s)",
+          file=out)
     print(f"status: {res.status.reason}" + (f" - {res.status.message}" if res.status.message
                                             else ""), file=out)
     names = (("body_radius", "body radius", "m", 1.0), ("body_depth", "body depth", "m", 1.0),
@@ -210,7 +227,7 @@ def cmd_simulate(args, sinks_hook=None) -> int:
     over = _opt_overrides(args)
     args._log_prefix = None if args.no_logs else _log_prefix(args)
     if args.restart:
-        keep = {k: over[k] for k in ("max_time", "tol") if k in over}
+        keep = {k: over[k] for k in ("max_time", "tol", "step_tol") if k in over}
         sim = Simulation.from_checkpoint(args.restart, **keep)
     else:
         sc = scenario_from_args(args)
@@ -235,6 +252,7 @@ def cmd_simulate(args, sinks_hook=None) -> int:
     summ["settings"] = {"segments": sim.disc.n_segments, "EA_N": sim.disc.EA,
                         "EA_default": sim.disc.EA_default, "dt_s": sim.dt,
                         "output_interval_s": sim.dt * sim.k_out, "tol": sim.options.tol,
+                        "stepper": sim.options.stepper, "step_tol": sim.options.step_tol,
                         "internal_damping_Ns": sim.disc.c_int}
     summ["units"] = {"times": "s", "body_radius": "m", "body_depth": "m (down)",
                      "top_tension": "N", "lag_angle": "rad", "body_x": "m", "body_z": "m",

@@ -528,8 +528,8 @@ TEN_TOL = 1e-5  # Newton stops when its last axial correction is below this of m
 
 # internal state vector `ist` carried between blocks (float64)
 (S_H, S_TOL, S_LEN, S_STEPS, S_REJECT, S_NFAIL, S_NJAC, S_NRHS, S_HMIN, S_HMAX,
- S_NREF) = range(11)
-N_IST = 11
+ S_NREF, S_HCAP) = range(12)
+N_IST = 12
 
 
 def new_state(length: float, tol: float = 1e-5, h0: float = 0.05, hmax: float = math.inf,
@@ -542,6 +542,7 @@ def new_state(length: float, tol: float = 1e-5, h0: float = 0.05, hmax: float = 
     ist[S_LEN] = length
     ist[S_HMIN] = hmin
     ist[S_HMAX] = hmax
+    ist[S_HCAP] = math.inf
     return ist
 
 
@@ -766,7 +767,7 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
     accp = np.empty_like(r)
     hp = 0.0
     have_prev = False  # vp, accp: the previous step's start (for the predictor)
-    hcap = math.inf  # step cap after a Newton failure, relaxed by 1.05 per accepted step
+    hcap = ist[S_HCAP]  # step cap after a Newton failure, relaxed by 1.05 per accepted step
     while t < t_end - 1e-12 * max(1.0, abs(t_end)):
         if h > hmax:
             h = hmax
@@ -922,6 +923,7 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
         else:
             h = max(h, hs * fac) if hs < h else hs * fac
     ist[S_H] = h
+    ist[S_HCAP] = hcap
     if code != K.OK:
         done = int(math.floor((t - t_origin) / dt + 1e-9)) - step0
         if done < 0:

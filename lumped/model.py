@@ -56,6 +56,8 @@ RK4_RADIUS = 2.6  # |z| RK4 is stable for, in every direction between the imagin
 DEFAULT_TOL = 1.0e-4
 DEFAULT_STRETCH_LIMIT = 0.10
 DEFAULT_MAX_TIME = 20000.0  # s
+STEPPERS = ("rk4", "implicit")
+DEFAULT_STEP_TOL = 1.0e-5  # implicit stepper: local error per step, fraction of cable length
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -73,6 +75,11 @@ class LumpedOptions:
     max_time: s of simulated time at most.  stretch_limit: strain taken as a blow-up.
     initial: 'steady' (the steady solver's solution for the first leg's motion), 'hanging'
       (hanging still below the vehicle, moving with it).
+    stepper: 'rk4' (fixed step at the axial stability limit) or 'implicit' (TR-BDF2 with
+      error control, lumped/implicit.py: the step follows the motion, not the axial waves).
+    step_tol: the implicit stepper's local error per step, a fraction of the cable length
+      (on positions and on step x velocities; 1e-3 .. 1e-7).  With 'implicit', dt (if given)
+      is the largest step.
     """
 
     n_segments: int = DEFAULT_N
@@ -87,6 +94,8 @@ class LumpedOptions:
     max_time: float = DEFAULT_MAX_TIME
     stretch_limit: float = DEFAULT_STRETCH_LIMIT
     initial: str = "steady"
+    stepper: str = "rk4"
+    step_tol: float = DEFAULT_STEP_TOL
 
     def __post_init__(self):
         n = self.n_segments
@@ -113,6 +122,9 @@ class LumpedOptions:
         pos("lumped.window", self.window, allow_none=True)
         pos("lumped.max_time", self.max_time)
         pos("lumped.stretch_limit", self.stretch_limit)
+        pos("lumped.step_tol", self.step_tol, maximum=0.1)
+        if self.stepper not in STEPPERS:
+            raise InputError("lumped.stepper", self.stepper, "'rk4' or 'implicit'")
         if self.initial not in ("steady", "hanging"):
             raise InputError("lumped.initial", self.initial, "'steady' or 'hanging'")
         if self.current is not None:
@@ -129,7 +141,8 @@ class LumpedOptions:
 LUMPED_FIELDS = {"segments": "int", "EA": "stiffness", "damping_ratio": "dimensionless",
                  "current": "vector", "dt": "time", "dt_safety": "dimensionless",
                  "output_interval": "time", "tol": "dimensionless", "window": "time",
-                 "max_time": "time", "stretch_limit": "dimensionless", "initial": "str"}
+                 "max_time": "time", "stretch_limit": "dimensionless", "initial": "str",
+                 "stepper": "str", "step_tol": "dimensionless"}
 
 
 def options_from_section(sec: dict[str, Any], **over) -> LumpedOptions:

@@ -39,13 +39,17 @@ import numpy as np
 from steady.model import Body, Cable, Fluid, System, Tow
 from towline.errors import InputError, SolverError
 
+from . import implicit as I
 from . import kernel as K
 from .model import DEFAULT_MAX_TIME, LumpedOptions, discretize
 from .path import P_LEG, P_T0, Leg, Path, default_legs, path_eval
 from .stream import RunMeta, RunStatus, SampleBlock, SampleSink, concat_blocks
 from .steady_link import rigid_velocities, steady_solution, vehicle_frame_to_inertial
 
-CHECKPOINT_VERSION = 1
+CHECKPOINT_VERSION = 1  # version 1 files without 'ist' are RK4 runs
+STEPPER_NAMES = {"rk4": "RK4 (fixed step, numba)",
+                 "implicit": "TR-BDF2 (implicit, L-stable, error control, Newton on the "
+                             "block-tridiagonal Jacobian, numba)"}
 BLOCK_STEPS_MAX = 20000
 HIST_PER_WINDOW = 200
 
@@ -116,7 +120,9 @@ class SimResult:
       'error'); meta: RunMeta; samples: every sample as one SampleBlock (None if keep_samples
       was off); legs: LegReport per leg; t: final time (s); r, v: final node positions (m) and
       velocities (m/s), (N+1, 3); tension: final segment tensions (N); dt: s; steps: RK4 steps
-      taken in this run; wall_seconds: of this run; compile_seconds: first-call jit time."""
+      taken in this run (implicit stepper: sample-grid steps); wall_seconds: of this run;
+      compile_seconds: first-call jit time; stepper: 'rk4' | 'implicit'; stepper_stats
+      (implicit, this run): steps, rejected, newton_failures, jacobians, rhs_evaluations."""
 
     status: RunStatus
     meta: RunMeta
@@ -130,13 +136,16 @@ class SimResult:
     steps: int
     wall_seconds: float
     compile_seconds: float = 0.0
+    stepper: str = "rk4"
+    stepper_stats: dict[str, float] | None = None
 
     def summary(self) -> dict[str, Any]:
         """A JSON-able summary (what `towline simulate --json` prints)."""
         return {"status": self.status.reason, "message": self.status.message,
                 "t_end_s": self.t, "n_samples": self.status.n_samples, "dt_s": self.dt,
                 "steps": self.steps, "wall_seconds": self.wall_seconds,
-                "segments": self.meta.n_nodes - 1,
+                "segments": self.meta.n_nodes - 1, "stepper": self.stepper,
+                "stepper_stats": self.stepper_stats,
                 "legs": [lg.to_dict() for lg in self.legs]}
 
 
@@ -255,6 +264,13 @@ class Simulation:
             self.dt = float(_restart["dt"])
             self.k_out = int(_restart["k_out"])
             self.block_steps = int(_restart["block_steps"])
+        elif o.stepper == "implicit":
+            # the implicit stepper chooses its own steps; dt is only the time grid of the
+            # samples (times t_origin + step dt stay exact on restart)
+            self.k_out = 1
+            self.dt = float(o.output_interval)
+            wmin = min(self._window(i) for i in range(len(self.path.legs)))
+            self.block_steps = max(1, min(BLOCK_STEPS_MAX, int(wmin / 20.0 / self.dt)))
         else:
             if o.dt is None:
                 # make the output interval a whole number of steps
@@ -286,6 +302,8 @@ class Simulation:
             self.hist = _Hist.from_arrays(_restart)
             self.cur_leg = int(_restart["cur_leg"])
             self._sampled0 = True
+            self.ist = (np.ascontiguousarray(_restart["ist"], dtype=float)
+                        if _restart.get("ist") is not None else None)
         else:
             self.t_origin = self.path.t_start
             self.step = 0
@@ -296,6 +314,12 @@ class Simulation:
             self.hist = _Hist()
             self.cur_leg = 0
             self._sampled0 = False
+            self.ist = None
+        if o.stepper == "implicit" and self.ist is None:
+            self.ist = I.new_state(self.length, tol=o.step_tol,
+                                   hmax=float(o.dt) if o.dt is not None else math.inf)
+        if o.stepper == "implicit":
+            self.ist[I.S_TOL] = o.step_tol
         for i, lg in self._steady.items():
             if lg is not None:
                 self.legs[i].steady = self._steady_dict(lg, self.path.legs[i].kind)
@@ -364,8 +388,10 @@ class Simulation:
         s = np.arange(n) * L0
         s[-1] = self.length
         if self.options.initial == "steady":
-            xyz = self._steady_initial.shape_in_vehicle_frame(s)
-            r = vehicle_frame_to_inertial(xyz, vs)
+            r = self._equilibrium_start(vs)
+            if r is None:
+                xyz = self._steady_initial.shape_in_vehicle_frame(s)
+                r = vehicle_frame_to_inertial(xyz, vs)
         else:
             fl = self.system.fluid
             wb = self.system.body.wet_weight(fl)
@@ -381,6 +407,24 @@ class Simulation:
         v = rigid_velocities(r, self.path, t0)
         return np.ascontiguousarray(r), np.ascontiguousarray(v)
 
+    def _equilibrium_start(self, vs) -> np.ndarray | None:
+        """Inertial node positions of the lumped model's own discrete steady state for the
+        motion before the first leg (lumped/equilibrium.py, Newton from the continuum
+        solution, milliseconds): a run started from it has no start-up transient at all (the
+        continuum shape is off by the O(1/N^2) lumping error, which rings the axial modes and
+        settles over many revolutions).  None if Newton does not converge (then the
+        continuum shape is used)."""
+        from .equilibrium import equilibrium
+
+        try:
+            eq = equilibrium(self.system, options=self.options, speed=self.path.speed0,
+                             curvature=self.path.curvature0, solution=self._steady_initial)
+        except (SolverError, InputError):
+            return None
+        self.initial_equilibrium = eq
+        r, _ = eq.state_at(vs)
+        return r
+
     def meta(self) -> RunMeta:
         overlay = None
         for i, sol in self._steady.items():
@@ -388,7 +432,8 @@ class Simulation:
                 overlay = np.asarray(sol.shape_in_vehicle_frame(), dtype=float)
                 break
         d = self.disc
-        solver = {"stepper": "RK4 (fixed step, numba)", "dt": self.dt,
+        solver = {"stepper": STEPPER_NAMES[self.options.stepper],
+                  "stepper_key": self.options.stepper, "dt": self.dt,
                   "dt_auto_limits": d.dt_limits, "dt_safety": self.options.dt_safety,
                   "output_interval": self.dt * self.k_out, "steps_per_sample": self.k_out,
                   "block_steps": self.block_steps, "tol": self.options.tol,
@@ -396,6 +441,10 @@ class Simulation:
                   "max_time": self.options.max_time,
                   "stretch_limit": self.options.stretch_limit,
                   "initial": self.options.initial, "start": self.start}
+        if self.options.stepper == "implicit":
+            solver["step_tol"] = self.options.step_tol
+            solver["dt"] = None
+            solver["sample_grid"] = self.dt
         mo = d.model_options()
         mo["damping_ratio"] = self.options.damping_ratio
         return RunMeta(scenario=_jsonable(self.scenario), model_options=_jsonable(mo),
@@ -537,7 +586,7 @@ class Simulation:
                  step=np.array(self.step), t_origin=np.array(self.t_origin),
                  dt=np.array(self.dt), k_out=np.array(self.k_out),
                  block_steps=np.array(self.block_steps), cur_leg=np.array(self.cur_leg),
-                 **arrays)
+                 **({"ist": self.ist} if self.ist is not None else {}), **arrays)
 
     @classmethod
     def from_checkpoint(cls, file: str | FsPath, *, compare: bool = True,
@@ -567,7 +616,7 @@ class Simulation:
         rs = {"path": info["path"], "legs": info["legs"], "dt": data["dt"],
               "k_out": data["k_out"], "block_steps": data["block_steps"], "r": data["r"],
               "v": data["v"], "step": data["step"], "t_origin": data["t_origin"],
-              "cur_leg": data["cur_leg"]}
+              "cur_leg": data["cur_leg"], "ist": data.get("ist")}
         rs.update({k: data[k] for k in data if k.startswith("h_")})
         return cls(system, options=opts, start=info.get("start", "straight"), compare=compare,
                    scenario=info["scenario"], scenario_name=info.get("scenario_name"),
@@ -596,6 +645,7 @@ class Simulation:
         out_t = np.zeros((cap, nseg))
         out_s = np.zeros(cap, dtype=np.int64)
         ten = np.zeros(nseg)
+        ist0 = self.ist.copy() if self.ist is not None else None
 
         def emit(blk):
             nonlocal n_samples
@@ -630,10 +680,16 @@ class Simulation:
                                        f"{self.cur_leg + 1} converged")
                         break
                     nsteps = min(self.block_steps - self.step % self.block_steps, n_left)
-                    code, done, ns = K.run_block(self.r, self.v, self.t_origin, self.step,
-                                                 nsteps, self.dt, self.k_out, self.disc.prm,
-                                                 self.path.pieces, self.path.table, self.path.y0,
-                                                 out_r, out_v, out_t, out_s)
+                    if self.ist is not None:
+                        code, done, ns = I.run_block(
+                            self.r, self.v, self.t_origin, self.step, nsteps, self.dt,
+                            self.k_out, self.disc.prm, self.path.pieces, self.path.table,
+                            self.path.y0, out_r, out_v, out_t, out_s, self.ist)
+                    else:
+                        code, done, ns = K.run_block(
+                            self.r, self.v, self.t_origin, self.step, nsteps, self.dt,
+                            self.k_out, self.disc.prm, self.path.pieces, self.path.table,
+                            self.path.y0, out_r, out_v, out_t, out_s)
                     if first:
                         compile_s = time.perf_counter() - c0
                         first = False
@@ -701,15 +757,33 @@ class Simulation:
                         samples=concat_blocks(blocks) if (keep_samples and blocks) else None,
                         legs=self.legs, t=status.t_end, r=self.r.copy(), v=self.v.copy(),
                         tension=ten.copy(), dt=self.dt, steps=self.step - steps0,
-                        wall_seconds=time.perf_counter() - wall0, compile_seconds=compile_s)
+                        wall_seconds=time.perf_counter() - wall0, compile_seconds=compile_s,
+                        stepper=o.stepper, stepper_stats=self._stats(ist0))
         if status.reason == "blowup" and raise_on_blowup:
             raise SolverError(status.message)
         return res
+
+    def _stats(self, ist0) -> dict[str, float] | None:
+        if self.ist is None:
+            return None
+        keys = (I.S_STEPS, I.S_REJECT, I.S_NFAIL, I.S_NJAC, I.S_NRHS)
+        d = {k: self.ist[k] - ist0[k] for k in keys}
+        return {"steps": int(d[I.S_STEPS]), "rejected": int(d[I.S_REJECT]),
+                "newton_failures": int(d[I.S_NFAIL]), "jacobians": int(d[I.S_NJAC]),
+                "rhs_evaluations": int(d[I.S_NRHS]), "last_step_s": float(self.ist[I.S_H])}
 
     def _blowup_message(self, code: int) -> str:
         t = self.t_origin + self.step * self.dt
         d = self.disc
         lim = min(d.dt_limits.values())
+        if self.ist is not None:
+            what = ("the implicit step fell below its minimum (Newton failed at every step "
+                    "size)" if code == K.BLOWUP_NAN else
+                    f"a segment stretched more than {self.options.stretch_limit:.3g}")
+            return (f"blow-up at t = {t:.6g} s: {what}; likely cause: a slack cable snapping "
+                    "taut or a path too violent for the cable; try a finite turn transition, "
+                    "more segments, a smaller --step-tol or --stepper rk4. Samples up to that "
+                    "time are kept.")
         what = ("the state became non-finite (NaN/inf)" if code == K.BLOWUP_NAN else
                 f"a segment stretched more than {self.options.stretch_limit:.3g}")
         if self.dt > lim:
