@@ -179,7 +179,7 @@ def _print_summary(res, sim, out=None) -> None:
     d = sim.disc
     if res.stepper_stats is not None:
         st = res.stepper_stats
-        how = (f"implicit (TR-BDF2, step tol {sim.options.step_tol:.0e} of the length), "
+        how = (f"implicit (TR-BDF2, step tol {sim.step_tol:.0e} of the length), "
                f"{st['steps']} steps ({st['rejected']} rejected, {st['newton_failures']} "
                f"Newton retries)")
     else:
@@ -252,7 +252,7 @@ def cmd_simulate(args, sinks_hook=None) -> int:
     summ["settings"] = {"segments": sim.disc.n_segments, "EA_N": sim.disc.EA,
                         "EA_default": sim.disc.EA_default, "dt_s": sim.dt,
                         "output_interval_s": sim.dt * sim.k_out, "tol": sim.options.tol,
-                        "stepper": sim.options.stepper, "step_tol": sim.options.step_tol,
+                        "stepper": sim.options.stepper, "step_tol": sim.step_tol,
                         "internal_damping_Ns": sim.disc.c_int}
     summ["units"] = {"times": "s", "body_radius": "m", "body_depth": "m (down)",
                      "top_tension": "N", "lag_angle": "rad", "body_x": "m", "body_z": "m",

@@ -316,13 +316,20 @@ class Simulation:
             self._sampled0 = False
             self.ist = None
         if o.stepper == "implicit" and self.ist is None:
-            self.ist = I.new_state(self.length, tol=o.step_tol,
+            self.ist = I.new_state(self.length, tol=self.step_tol,
                                    hmax=float(o.dt) if o.dt is not None else math.inf)
         if o.stepper == "implicit":
-            self.ist[I.S_TOL] = o.step_tol
+            self.ist[I.S_TOL] = self.step_tol
         for i, lg in self._steady.items():
             if lg is not None:
                 self.legs[i].steady = self._steady_dict(lg, self.path.legs[i].kind)
+
+    @property
+    def step_tol(self) -> float:
+        """The implicit stepper's local error tolerance in use: min(step_tol, tol / 10), so
+        the stepper's own error (which varies with the step size) stays well below the
+        convergence tolerance and cannot keep a leg from converging."""
+        return min(self.options.step_tol, 0.1 * self.options.tol)
 
     # -- set-up
     def _leg_motion(self, i: int) -> tuple[float, float]:
@@ -442,7 +449,7 @@ class Simulation:
                   "stretch_limit": self.options.stretch_limit,
                   "initial": self.options.initial, "start": self.start}
         if self.options.stepper == "implicit":
-            solver["step_tol"] = self.options.step_tol
+            solver["step_tol"] = self.step_tol
             solver["dt"] = None
             solver["sample_grid"] = self.dt
         mo = d.model_options()

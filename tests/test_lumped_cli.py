@@ -38,12 +38,16 @@ def scen(tmp_path):
     return p
 
 
-def test_simulate_small_scenario_json(scen, capsys):
-    rc = main(["simulate", "--scenario", str(scen), "--json", "--no-logs"])
+@pytest.mark.parametrize("stepper", [[], ["--stepper", "implicit", "--step-tol", "1e-6"]])
+def test_simulate_small_scenario_json(scen, capsys, stepper):
+    rc = main(["simulate", "--scenario", str(scen), "--json", "--no-logs"] + stepper)
     out = capsys.readouterr().out
     assert rc == 0
     d = json.loads(out)
     assert d["status"] == "converged" and d["segments"] == 6
+    assert d["stepper"] == ("implicit" if stepper else "rk4")
+    if stepper:
+        assert d["settings"]["step_tol"] == 1e-6 and d["stepper_stats"]["steps"] > 0
     turn, straight = d["legs"]
     assert turn["kind"] == "turn" and turn["converged"] and straight["converged"]
     for k in ("body_radius", "body_depth", "top_tension", "lag_angle"):

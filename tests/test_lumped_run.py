@@ -42,13 +42,17 @@ class Recorder:
         self.closed.append(status)
 
 
-def test_checkpoint_restart_is_bitwise_exact(tmp_path):
+STEPPERS = ["rk4", "implicit"]
+
+
+@pytest.mark.parametrize("stepper", STEPPERS)
+def test_checkpoint_restart_is_bitwise_exact(tmp_path, stepper):
     """Turn entry from a straight tow, until converged, then a straight leg: stop at 30 s
     (mid-turn, not at a block boundary), restart, go on to 70 s; the same as one run to 70 s
     bit for bit (state and every sample after the restart)."""
     legs = [Leg(kind="turn", radius=5.0, direction="starboard", until="converged",
                 transition=2.0), Leg(kind="straight", until="converged")]
-    opts = dict(n_segments=6, output_interval=0.5, tol=1e-3, window=10.0)
+    opts = dict(n_segments=6, output_interval=0.5, tol=1e-3, window=10.0, stepper=stepper)
     full = Simulation(small(), legs, LumpedOptions(max_time=70.0, **opts)).run()
     ck = tmp_path / "ck.npz"
     first = Simulation(small(), legs, LumpedOptions(max_time=30.3, **opts)).run(checkpoint=ck)
@@ -77,7 +81,8 @@ def test_bad_checkpoint_is_an_input_error(tmp_path):
 
 def test_blowup_with_unstable_dt_keeps_samples_and_closes_sinks():
     """dt at 3x the axial stability limit: the run stops with a message naming the time and
-    the step as the likely cause; the samples so far are kept and every sink closed once."""
+    the step as the likely cause; the samples so far are kept and every sink closed once.
+    RK4 only: the implicit stepper is L-stable, a too-large step is not its failure mode."""
     sysm = small()
     probe = Simulation(sysm, options=LumpedOptions(n_segments=8), start="turn", compare=False)
     dt = 3.0 * probe.disc.dt_limits["axial"]
@@ -100,11 +105,13 @@ def test_blowup_with_unstable_dt_keeps_samples_and_closes_sinks():
                    compare=False).run(raise_on_blowup=True)
 
 
-def test_sink_error_still_closes_exactly_once():
+@pytest.mark.parametrize("stepper", STEPPERS)
+def test_sink_error_still_closes_exactly_once(stepper):
     rec = Recorder(fail_on_write=True)
     other = Recorder()
     sim = Simulation(small(), [Leg(kind="straight", duration=5.0)],
-                     LumpedOptions(n_segments=4), compare=False, start="straight")
+                     LumpedOptions(n_segments=4, stepper=stepper), compare=False,
+                     start="straight")
     with pytest.raises(RuntimeError):
         sim.run([other, rec])
     assert len(rec.closed) == 1 and rec.closed[0].reason == "error"
@@ -124,12 +131,13 @@ def test_keyboard_interrupt_closes_sinks_and_reports():
     assert rec.closed[0].reason == "interrupted"
 
 
-def test_default_legs_enter_and_exit_the_turn_with_stream_fields():
+@pytest.mark.parametrize("stepper", STEPPERS)
+def test_default_legs_enter_and_exit_the_turn_with_stream_fields(stepper):
     """The default path (turn until converged, then straight until converged) on the small
     case: both legs converge, the sample stream is complete and consistent."""
     rec = Recorder()
     sim = Simulation(small(), options=LumpedOptions(n_segments=6, output_interval=0.5,
-                                                    window=10.0))
+                                                    window=10.0, stepper=stepper))
     res = sim.run([rec])
     assert res.status.reason == "converged"
     assert [lg.converged for lg in res.legs] == [True, True]
@@ -149,6 +157,8 @@ def test_default_legs_enter_and_exit_the_turn_with_stream_fields():
     assert 0 < res.legs[0].settle_time <= res.legs[0].t_converged - res.legs[0].t_start
     summ = res.summary()
     assert summ["status"] == "converged" and len(summ["legs"]) == 2
+    assert summ["stepper"] == stepper and rec.meta.solver["stepper_key"] == stepper
+    assert (summ["stepper_stats"] is None) == (stepper == "rk4")
 
 
 @pytest.mark.parametrize("kw, field", [
@@ -157,6 +167,8 @@ def test_default_legs_enter_and_exit_the_turn_with_stream_fields():
     ({"damping_ratio": 2.0}, "lumped.damping_ratio"),
     ({"initial": "upside-down"}, "lumped.initial"),
     ({"tol": 0.0}, "lumped.tol"),
+    ({"stepper": "euler"}, "lumped.stepper"),
+    ({"step_tol": 0.5}, "lumped.step_tol"),
 ])
 def test_bad_options_name_the_field(kw, field):
     with pytest.raises(InputError) as e:

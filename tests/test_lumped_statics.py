@@ -28,7 +28,8 @@ def _rotate_about_top(sim, angle):
     sim.r[:] = top + (sim.r - top) @ rot.T
 
 
-def test_hanging_cable_settles_to_static_tension():
+@pytest.mark.parametrize("stepper", ["rk4", "implicit"])
+def test_hanging_cable_settles_to_static_tension(stepper):
     """Released 0.1 rad off the vertical and unstretched, the cable settles (water drag, axial
     damping) to T = w_B + w s.  The lumped model puts half of each segment's weight on each
     node, so segment j's tension is exactly the continuum's at its midpoint s = (j + 1/2) L0,
@@ -38,7 +39,8 @@ def test_hanging_cable_settles_to_static_tension():
     sysm = small()
     n = 10
     sim = Simulation(sysm, [Leg(kind="straight", duration=300.0)],
-                     LumpedOptions(n_segments=n, initial="hanging", output_interval=5.0),
+                     LumpedOptions(n_segments=n, initial="hanging", output_interval=5.0,
+                                   stepper=stepper),
                      compare=False)
     top = sim.r[-1].copy()
     d = sim.r - top

@@ -1,6 +1,7 @@
 """The lumped model settles to the steady solver's solutions (elastic, Morison added mass,
 same EA: like with like), with an error falling as 1/N^2; damping does not move the steady
-state; mirror symmetry of turn direction and lay."""
+state; mirror symmetry of turn direction and lay.  Each check runs with both time steppers
+(RK4 and the implicit TR-BDF2): the settled state is the model's, not the stepper's."""
 
 import math
 
@@ -12,6 +13,7 @@ from lumped.path import Leg
 from lumped.simulate import Simulation
 from towline.scenario import build_system
 
+STEPPERS = ["rk4", "implicit"]
 KEYS = {"straight": ("body_depth", "top_tension", "body_x"),
         "turn": ("body_radius", "body_depth", "top_tension", "lag_angle")}
 
@@ -28,19 +30,20 @@ def small(turn="port", lay="left", radius=5.0):
     return build_system(raw).system
 
 
-def settled(kind, n, tol=1e-6, **opt):
+def settled(kind, n, tol=1e-6, stepper="rk4", **opt):
     sysm = small()
     legs = ([Leg(kind="straight", until="converged")] if kind == "straight"
             else [Leg(kind="turn", radius=5.0, direction="port", until="converged")])
     sim = Simulation(sysm, legs, LumpedOptions(n_segments=n, window=10.0, output_interval=0.5,
-                                               tol=tol, **opt), start=kind)
+                                               tol=tol, stepper=stepper, **opt), start=kind)
     res = sim.run(keep_samples=False)
     assert res.status.reason == "converged", res.status
     return res, sim
 
 
+@pytest.mark.parametrize("stepper", STEPPERS)
 @pytest.mark.parametrize("kind", ["straight", "turn"])
-def test_settles_to_steady_solution_error_falls_as_n_squared(kind):
+def test_settles_to_steady_solution_error_falls_as_n_squared(kind, stepper):
     """Midpoint lumping of distributed loads (segment forces on the segment's mean velocity
     and tangent, half to each node) is second order in L0, so |lumped - steady| ~ C / N^2.
     Measured (percent of the steady value) at N = 5, 10, 20: turn body radius 0.21, 0.052,
@@ -52,7 +55,7 @@ def test_settles_to_steady_solution_error_falls_as_n_squared(kind):
     tolerance 1e-6 of the length (10 um) keeps the transient residual far below these."""
     errs = {}
     for n in (5, 10, 20):
-        res, _ = settled(kind, n)
+        res, _ = settled(kind, n, stepper=stepper)
         errs[n] = res.legs[0].diff_percent
     for k in KEYS[kind]:
         e = [abs(errs[n][k]) for n in (5, 10, 20)]
@@ -60,13 +63,14 @@ def test_settles_to_steady_solution_error_falls_as_n_squared(kind):
         assert e[2] < 0.1, (k, e)
 
 
-def test_damping_does_not_move_the_steady_state():
+@pytest.mark.parametrize("stepper", STEPPERS)
+def test_damping_does_not_move_the_steady_state(stepper):
     """Kelvin-Voigt damping acts on d(eps)/dt, zero in a rigid rotation: the settled shapes
     with damping ratios 0.05 and 1.0 agree to the convergence tolerance (1e-7 l = 1 um; the
     shapes differ by the residual transients only, asserted at 5 um).  Tension is EA / L0 times
     a length change: 1 um on L0 = 1.25 m is 0.016 N, 3e-4 of the top tension (measured 1e-5)."""
-    a, sa = settled("turn", 8, tol=1e-7, damping_ratio=0.05)
-    b, sb = settled("turn", 8, tol=1e-7, damping_ratio=1.0)
+    a, sa = settled("turn", 8, tol=1e-7, damping_ratio=0.05, stepper=stepper)
+    b, sb = settled("turn", 8, tol=1e-7, damping_ratio=1.0, stepper=stepper)
     ha = sa.path.state(a.t)[9]
     hb = sb.path.state(b.t)[9]
     xa = sa._vehicle_frame(a.r, a.r[-1], ha)
@@ -76,7 +80,8 @@ def test_damping_does_not_move_the_steady_state():
                                                              rel=3e-4)
 
 
-def test_mirror_symmetry_turn_direction_and_lay():
+@pytest.mark.parametrize("stepper", STEPPERS)
+def test_mirror_symmetry_turn_direction_and_lay(stepper):
     """A starboard turn with right lay is the mirror image (z -> -z in the vehicle frame) of a
     port turn with left lay: the side force f_s b with b = V x tau/|V x tau| is
     mirror-covariant.  Same for port/right vs starboard/left.  Runs of 20 s from the steady
@@ -85,7 +90,8 @@ def test_mirror_symmetry_turn_direction_and_lay():
     def run(turn, lay):
         sysm = small(turn=turn, lay=lay)
         legs = [Leg(kind="turn", radius=4.0, direction=turn, duration=20.0, transition=3.0)]
-        sim = Simulation(sysm, legs, LumpedOptions(n_segments=6, output_interval=0.5),
+        sim = Simulation(sysm, legs, LumpedOptions(n_segments=6, output_interval=0.5,
+                                                   stepper=stepper),
                          start="turn", compare=False)
         res = sim.run()
         s = res.samples
@@ -105,23 +111,26 @@ def test_mirror_symmetry_turn_direction_and_lay():
     assert np.max(np.abs(xl - xr)) > 1e-3
 
 
-def _preset_turn(name, n):
+def _preset_turn(name, n, stepper="rk4"):
     sysm = build_system({"preset": name}).system
     sim = Simulation(sysm, [Leg(kind="turn", radius=sysm.tow.turn_radius,
                                 direction=sysm.tow.turn, until="converged")],
-                     LumpedOptions(n_segments=n, output_interval=0.5, max_time=20000.0),
+                     LumpedOptions(n_segments=n, output_interval=0.5, max_time=20000.0,
+                                   stepper=stepper),
                      start="turn")
     res = sim.run(keep_samples=False)
     assert res.status.reason == "converged", res.status
     return res.legs[0].diff_percent
 
 
-def test_aerial_orbit_settles_to_steady_turn():
+@pytest.mark.parametrize("stepper", STEPPERS)
+def test_aerial_orbit_settles_to_steady_turn(stepper):
     """Aerial (air, 5000 m wire at 60 m/s on 600 m, 40 kg drogue, default EA = 1e11 Pa x A):
     the same model in air.  Measured errors at N = 10, 20 (percent): body radius 9.3, 2.0;
     top tension -4.8, -1.2: second order (ratios 4-5 here, not yet asymptotic on 500 m and
     250 m segments).  Asserted: ratio > 3 and N = 20 within 3 %."""
-    e10, e20 = _preset_turn("aerial-orbit", 10), _preset_turn("aerial-orbit", 20)
+    e10 = _preset_turn("aerial-orbit", 10, stepper)
+    e20 = _preset_turn("aerial-orbit", 20, stepper)
     for k in ("body_radius", "top_tension", "lag_angle"):
         assert abs(e10[k]) / abs(e20[k]) > 3.0, (k, e10[k], e20[k])
         assert abs(e20[k]) < 3.0
