@@ -172,7 +172,8 @@ def lumped_convergence(ctx):
     dominates are excluded.  (2) At N = 320 every error is below 0.05 % (R0, depth, top
     tension): the extrapolated O(1/N^2) error there is ~0.01 %.  (3) The time domain settles ON
     the discrete equilibrium (the target of issue 6: agreement to 1e-6 of the cable length):
-    fig5 at N = 20 integrated until the convergence measure (largest node displacement over a
+    fig5 at N = 20, started from the straight tow (the rudder goes over at t = 0) so that the
+    run has to travel to the turn's state, integrated until the convergence measure (largest node displacement over a
     revolution in the turning frame, / l) is below tol = 1e-7, against lumped.equilibrium at
     the same N.  Tolerances: 1e-6 of the length on the largest node distance and on the body's
     radius and depth, 1e-6 relative on the top tension.  Why: the convergence test bounds the
@@ -181,7 +182,7 @@ def lumped_convergence(ctx):
     tol l for q < 1/2 (measured: 0.2-0.3 tol l at tol 1e-6..1e-8); 1e-6 l is the issue-6 target
     and 10x that bound.  The top
     tension follows the shape quasi-statically (the axial modes are damped at 0.8 of critical),
-    so its relative error is of the order of the shape's, 1e-7; 1e-6 with margin.  Cost: ~8000
+    so its relative error is of the order of the shape's, 1e-7; 1e-6 with margin.  Cost: ~15000
     s of simulated time, ~10 s of wall time at N = 20.
 
     History: a first version ran the time domain at the default tol 1e-4 and checked R0 to 2e-4
@@ -265,7 +266,9 @@ def _time_domain_vs_equilibrium(name, sysm, eq, t_top, tab):
 
     n = eq.n_segments
     l_ = sysm.cable.length
-    res, sim = run_turn(sysm, n, tol=TD_TOL, max_time=100000.0)
+    # from the straight tow (start 'straight': the simulator's initial state is the discrete
+    # straight-tow equilibrium), so that the run has to travel to the turn's state
+    res, sim = run_turn(sysm, n, tol=TD_TOL, max_time=100000.0, start="straight")
     ld = res.legs[0].settled
     r_eq, _v = eq.state_at(sim.path.state(res.t))
     dmax = float(np.max(np.linalg.norm(res.r - r_eq, axis=1))) / l_
@@ -475,16 +478,14 @@ def _straight_tow_vs_n(name, sysm, sol):
 TURN_S, EXIT_S = 1200.0, 600.0
 
 
-def _transient(sysm, n, dt=None, legs=None, discrete_start=True):
+def _transient(sysm, n, dt=None, legs=None):
+    """A run of the default initial state (lumped.initial = 'steady': the discrete straight-tow
+    equilibrium) along ``legs``, samples kept."""
     from lumped.model import LumpedOptions
     from lumped.simulate import Simulation
 
-    from .lumped_api import start_on_discrete_equilibrium
-
     opts = LumpedOptions(n_segments=n) if dt is None else LumpedOptions(n_segments=n, dt=dt)
     sim = Simulation(sysm, legs, opts, start="straight", compare=legs is None)
-    if discrete_start:
-        start_on_discrete_equilibrium(sim)
     return sim.run(keep_samples=True), sim
 
 
@@ -530,9 +531,9 @@ def transients(ctx):
     """The default case (fig5: 6 kn, 1000 ft port turn) from a steady straight tow, with the
     default legs: the rudder ramps the path curvature over lumped.path.DEFAULT_TRANSITION =
     30 s (turn entry), the turn is held, then the vehicle straightens over 30 s (turn exit).
-    Every run starts on the lumped model's own discrete straight-tow equilibrium
-    (lumped.equilibrium), so that what follows is the response to the path alone (see the
-    finding on lumped.initial below).
+    Every run starts on the lumped model's own discrete straight-tow equilibrium (the
+    simulator's default initial state, lumped.equilibrium), so that what follows is the
+    response to the path alone (see finding 2).
 
     (a) Histories and settling times: the legs run until converged (default tol 1e-4 l) at
     N = 20 and N = 40; body radius (turn leg), depth, top tension, lag; settling times (body
@@ -565,16 +566,17 @@ def transients(ctx):
     4.2e-3 l in depth between N = 20 and 40 (straight-tow case: 3.0 % vs 1.1 % of the depth).
     They converge at second order (N = 40 vs 80 is ~3.8x smaller: the order checks pass), so
     this is N = 20 being coarse for a transient, not a model error.  The Richardson estimate
-    of the default N = 40's own error in these histories is (4/3) max|h40 - h80| (printed
-    below).  (2) With lumped.initial = 'steady' (the simulator's default) the run starts from
-    the CONTINUUM shape mapped to the nodes, not the discrete equilibrium, and the top tension
-    jolts in the first seconds (printed below).  That jolt, not the rudder, was the "instant-
-    rudder spike" a first version of this case reported (transition 0 and the continuum start:
-    N = 20 vs 40 differed by 27 % of T, dt vs dt/2 by 5.5e-3).  Measured separately, over the
-    first 120 s of an instant-rudder turn: from the continuum start N = 20 and 40 differ by
-    41 % of the top tension (at t = 2 s); from the discrete equilibrium by 2.6 % (the
-    straight-tow discretization offset, no spike).  For the lumped room: initial = 'steady'
-    should start on lumped.equilibrium's state."""
+    of the default N = 40's own error in these histories is (4/3) max|h40 - h80| (last row
+    of the second table below).  (2) History: a first version of this case reported a 27 % "instant-rudder spike"
+    of the top tension (transition 0; N = 20 vs 40 differed by 27 % of T, dt vs dt/2 by
+    5.5e-3).  It was mostly not the rudder: lumped.initial = 'steady' then mapped the
+    CONTINUUM shape onto the nodes, which is off the discrete equilibrium by the O(1/N^2)
+    lumping error, and the top tension jolted in the first seconds (measured, 60 s of straight
+    tow from 3819 N: 2669..5094 N at N = 20, 2759..7286 N at N = 40).  Over the first 120 s of
+    an instant-rudder turn, N = 20 and 40 differed by 41 % of the top tension from the
+    continuum start and by 2.6 % (the straight-tow discretization offset, no spike) from the
+    discrete equilibrium.  The lumped room has since made the discrete equilibrium the
+    default start (commit b5d262e), which these runs use."""
     name = "transients"
     sysm = system(preset("fig5"))
     l_ = sysm.cable.length
@@ -608,15 +610,6 @@ def transients(ctx):
         o = math.log2(d_24[key] / d_48[key]) if d_48[key] > 0 else math.nan
         rows.append(check(name, f"fixed path, observed order in N of the {lab} history "
                           "(N=20, 40, 80)", o, 2.0, 0.3, kind="abs"))
-    # the jolt of the simulator's default start (continuum shape on the nodes), 60 s
-    from lumped.path import Leg
-
-    jolt = {}
-    for n in (20, 40):
-        res_j, _ = _transient(sysm, n, legs=[Leg(kind="straight", duration=60.0)],
-                              discrete_start=False)
-        tt = _top_t(res_j.samples)
-        jolt[n] = (float(np.min(tt)), float(np.max(tt)), float(tt[0]))
     tab = ["| run | dt (s) | turn entry settle time (s) | turn exit settle time (s) | "
            "steps | wall (s) |", "|---|---|---|---|---|---|"]
     for key, (res, sim) in runs.items():
@@ -633,13 +626,8 @@ def transients(ctx):
     tab2.append(f"| Richardson estimate of the N=40 error, (4/3) x (N=40 vs N=80) | "
                 f"{4 / 3 * d_48['depth']:.2e} | {4 / 3 * d_48['T']:.2e} | "
                 f"{4 / 3 * d_48['R']:.2e} | {4 / 3 * d_48['lag']:.2e} |")
-    note = ("Start-up with lumped.initial = 'steady' (continuum shape on the nodes), 60 s of "
-            "straight tow, top tension (N) min / max against its value at t = 0: " +
-            "; ".join(f"N={n}: {lo:.0f} / {hi:.0f} against {t0:.0f}"
-                      for n, (lo, hi, t0) in jolt.items()) +
-            ".  Started on the discrete equilibrium it stays constant (the runs above).")
     _transient_figure(ctx, runs, fx)
-    return CaseResult(rows=rows, tables=["\n".join(tab), "\n".join(tab2)], text=note)
+    return CaseResult(rows=rows, tables=["\n".join(tab), "\n".join(tab2)])
 
 
 def _transient_figure(ctx, runs, fx):

@@ -53,23 +53,3 @@ def segment_midpoint_s(length: float, n: int) -> np.ndarray:
     """Unstretched arc length (m, from the body) of each segment's midpoint."""
     return (np.arange(n) + 0.5) * length / n
 
-
-def start_on_discrete_equilibrium(sim) -> float:
-    """Replace a Simulation's initial state (before it runs) by the lumped model's own discrete
-    steady state (lumped.equilibrium) for the motion before the first leg: a straight tow at
-    path.speed0 (start 'straight') or the tow's turn (start 'turn').
-
-    lumped.initial = 'steady' maps the CONTINUUM shape to the nodes; at coarse N that is not
-    the discrete equilibrium (segment strains off by the chord-vs-arc difference), so the run
-    starts with an axial jolt of the top tension.  Starting on the discrete state makes a
-    transient the response to the path alone.  Returns the largest node move (m)."""
-    from lumped.equilibrium import equilibrium
-
-    k0 = sim.path.curvature0
-    eq = equilibrium(sim.system, sim.options.n_segments, options=sim.options,
-                     speed=sim.path.speed0, curvature=k0)
-    r, v = eq.state_at(sim.path.state(sim.t_origin))
-    moved = float(np.max(np.abs(r - sim.r)))
-    sim.r = np.ascontiguousarray(r)
-    sim.v = np.ascontiguousarray(v)
-    return moved
