@@ -169,15 +169,23 @@ def bench_n(n, t_speed, quick):
         res = sim.run(keep_samples=False)
         best = min(best, res.wall_seconds)
     row["wall_ours"] = best / res.t
-    # ns per node per RHS (pure kernel, in a loop)
+    # ns per node per RHS (pure kernel, in a loop): the right-hand side run_block uses (for
+    # these constant-coefficient laws the structure-of-arrays one)
     acc = np.zeros_like(sim.r)
     ten = np.zeros(n)
     reps = max(10, int(3e6 / n))
-    K.rhs_loop(sim.r, sim.v, sim.disc.prm, acc, ten, 2)
+    prm = sim.disc.prm
+    if K.simple_laws(prm):
+        def loop(k):
+            K.soa_rhs_loop(sim.r, sim.v, prm, k)
+    else:
+        def loop(k):
+            K.rhs_loop(sim.r, sim.v, prm, acc, ten, k)
+    loop(2)
     tb = math.inf
     for _ in range(REPEAT):
         t0 = time.perf_counter()
-        K.rhs_loop(sim.r, sim.v, sim.disc.prm, acc, ten, reps)
+        loop(reps)
         tb = min(tb, time.perf_counter() - t0)
     row["ns_rhs_ours"] = tb / reps / (n + 1) * 1e9
     row["ns_step_ours"] = best / res.steps / (n + 1) / 4 * 1e9

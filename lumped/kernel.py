@@ -35,7 +35,8 @@ import math
 
 import numpy as np
 
-from steady.forces import body_drag, normal_drag, side_force, tangential_drag
+from steady.forces import (CD_CONSTANT, CT_DIAMETER, CT_PERIMETER, body_drag, normal_drag,
+                           side_force, tangential_drag)
 from towline.jit import njit
 
 from .path import vehicle_state
@@ -49,11 +50,181 @@ N_PRM = 25
 OK, BLOWUP_NAN, BLOWUP_STRETCH = 0, 1, 2
 
 
+def _simple_laws_py(prm):
+    """simple_laws, in Python (no compile)."""
+    no_side = prm[I_KS] == 0.0 or prm[I_LAY] == 0.0 or prm[I_RHO] == 0.0 or prm[I_MU] == 0.0
+    ct = int(prm[I_CTLAW])
+    return bool(int(prm[I_CDLAW]) == CD_CONSTANT and (ct == CT_DIAMETER or ct == CT_PERIMETER)
+                and no_side)
+
+
+@njit
+def simple_laws(prm):
+    """True when the cable's force laws need no Reynolds number: constant normal C_D
+    (CD_CONSTANT), quadratic tangential drag (CT_DIAMETER or CT_PERIMETER) and no side force
+    (K_s = 0, a circular cable, or no fluid).  Then f_n = (1/2) rho d C_D V_n^2 and
+    f_t = -(1/2) rho d' C_t V_t |V_t| (d' = d or pi d), Eqs. (22), (27)."""
+    no_side = prm[I_KS] == 0.0 or prm[I_LAY] == 0.0 or prm[I_RHO] == 0.0 or prm[I_MU] == 0.0
+    ct = int(prm[I_CTLAW])
+    return int(prm[I_CDLAW]) == CD_CONSTANT and (ct == CT_DIAMETER or ct == CT_PERIMETER) \
+        and no_side
+
+
+@njit
+def simple_coefficients(prm):
+    """Constants of the simple-law right-hand side: (K_N, K_T, c_l, h, b, 1/a, h/a, 1/a_0, q_0).
+
+    Per-node halves of the drag factors (kg/m^3: half of f_n L is K_N L V_n V_perp along
+    -V_perp, half of f_t L is K_T L V_t |V_t| along tau; K_N = rho d C_D / 4,
+    K_T = -rho d' C_t / 4, d' = d or pi d, Eqs. (22), (27)); the damping per strain rate
+    c_l = c_int / L0 (N s/m); the node mass matrices' closed-form inverses (kg, 1/kg):
+    interior ``a I - h (t1 t1^T + t2 t2^T)`` with h = m_a L0 / 2, a = m L0 + 2 h, b = a - h
+    (Woodbury with a 2x2 system), the body node ``a_0 I - h t t^T`` with a_0 = m_0 + h,
+    m_0 = m L0 / 2 + M_B (Sherman-Morrison: q_0 = h / (a_0 m_0))."""
+    rho = prm[I_RHO]
+    d = prm[I_D]
+    dd = d * math.pi if int(prm[I_CTLAW]) == CT_PERIMETER else d
+    kn = 0.25 * rho * d * prm[I_CD]
+    kt = -0.25 * rho * dd * prm[I_CT]
+    cl = prm[I_CINT] / prm[I_L0]
+    h = 0.5 * prm[I_MASEG]
+    m = prm[I_MSEG]
+    a = m + 2.0 * h
+    m0 = 0.5 * m + prm[I_MB]
+    a0 = m0 + h
+    return kn, kt, cl, h, m + h, 1.0 / a, h / a, 1.0 / a0, h / (a0 * m0)
+
+
+@njit
+def _body_loads(vx, vy, vz, prm):
+    """Body loads (N) on node 0 at velocity v_0 (m/s): wet weight (Eq. 44), drag opposing
+    V_B = v_0 - current (Eq. 42) and a depressor's lift, both on |V_B|."""
+    rho = prm[I_RHO]
+    bvx = vx - prm[I_CURX]
+    bvy = vy - prm[I_CURY]
+    bvz = vz - prm[I_CURZ]
+    fx = 0.0
+    fy = -prm[I_WB]
+    fz = 0.0
+    sp = math.sqrt(bvx * bvx + bvy * bvy + bvz * bvz)
+    if sp > 0.0:
+        dr = body_drag(sp, rho, prm[I_MU], int(prm[I_BLAW]), prm[I_CDA], prm[I_DREF]) / sp
+        fx -= dr * bvx
+        fy -= dr * bvy
+        fz -= dr * bvz
+        fy -= 0.5 * rho * prm[I_CLA] * sp * sp
+    return fx, fy, fz
+
+
+@njit(error_model="numpy")
+def _rhs_simple(r, v, prm, acc, tension):
+    """rhs for simple_laws: one pass, no Reynolds number, no side force, the node mass
+    matrices inverted in closed form (simple_coefficients).  Same operations in the same
+    order as the structure-of-arrays path in run_block (so both give the same bits)."""
+    nseg = r.shape[0] - 1
+    kn, kt, cl, h, b, ia, iah, ia0, q0 = simple_coefficients(prm)
+    ea = prm[I_EA]
+    inv_l0 = 1.0 / prm[I_L0]
+    hw = 0.5 * prm[I_WSEG]
+    cx = prm[I_CURX]
+    cy = prm[I_CURY]
+    cz = prm[I_CURZ]
+    eps_max = -1.0
+    # upper-node load of segment j - 1 (B) and its tangent (t1)
+    bx = 0.0
+    by = 0.0
+    bz = 0.0
+    t1x = 0.0
+    t1y = 0.0
+    t1z = 0.0
+    for j in range(nseg):
+        dx = r[j + 1, 0] - r[j, 0]
+        dy = r[j + 1, 1] - r[j, 1]
+        dz = r[j + 1, 2] - r[j, 2]
+        L = math.sqrt(dx * dx + dy * dy + dz * dz)
+        il = 1.0 / L
+        tx = dx * il
+        ty = dy * il
+        tz = dz * il
+        eps = L * inv_l0 - 1.0
+        if eps > eps_max:
+            eps_max = eps
+        ldot = (tx * (v[j + 1, 0] - v[j, 0]) + ty * (v[j + 1, 1] - v[j, 1])
+                + tz * (v[j + 1, 2] - v[j, 2]))
+        ten = ea * eps + cl * ldot
+        if not (eps > 0.0 and ten > 0.0):
+            ten = 0.0
+        tension[j] = ten
+        ux = 0.5 * (v[j, 0] + v[j + 1, 0]) - cx
+        uy = 0.5 * (v[j, 1] + v[j + 1, 1]) - cy
+        uz = 0.5 * (v[j, 2] + v[j + 1, 2]) - cz
+        vt = ux * tx + uy * ty + uz * tz
+        px = ux - vt * tx
+        py = uy - vt * ty
+        pz = uz - vt * tz
+        vn = math.sqrt(px * px + py * py + pz * pz)
+        ft = kt * L * vt * abs(vt)
+        fn = kn * L * vn
+        hx = ft * tx - fn * px
+        hy = ft * ty - fn * py - hw
+        hz = ft * tz - fn * pz
+        ttx = ten * tx
+        tty = ten * ty
+        ttz = ten * tz
+        # node j: lower half of segment j (A) plus the upper half of segment j - 1 (B)
+        fx = hx + ttx
+        fy = hy + tty
+        fz = hz + ttz
+        if j == 0:
+            gx, gy, gz = _body_loads(v[0, 0], v[0, 1], v[0, 2], prm)
+            fx += gx
+            fy += gy
+            fz += gz
+            s = tx * fx + ty * fy + tz * fz
+            qs = q0 * s
+            acc[0, 0] = ia0 * fx + qs * tx
+            acc[0, 1] = ia0 * fy + qs * ty
+            acc[0, 2] = ia0 * fz + qs * tz
+        else:
+            fx += bx
+            fy += by
+            fz += bz
+            c = t1x * tx + t1y * ty + t1z * tz
+            s1 = t1x * fx + t1y * fy + t1z * fz
+            s2 = tx * fx + ty * fy + tz * fz
+            hc = h * c
+            q = iah / (b * b - hc * hc)
+            w1 = q * (b * s1 + hc * s2)
+            w2 = q * (hc * s1 + b * s2)
+            acc[j, 0] = ia * fx + (w1 * t1x + w2 * tx)
+            acc[j, 1] = ia * fy + (w1 * t1y + w2 * ty)
+            acc[j, 2] = ia * fz + (w1 * t1z + w2 * tz)
+        bx = hx - ttx
+        by = hy - tty
+        bz = hz - ttz
+        t1x = tx
+        t1y = ty
+        t1z = tz
+    return eps_max
+
+
 @njit
 def rhs(r, v, prm, acc, tension):
     """Accelerations of the free nodes 0..N-1 (m/s^2) into acc (n, 3); segment tensions (N)
     into tension (N,).  r, v: (N+1, 3) node positions (m) and velocities (m/s), node N on the
-    vehicle.  Returns the largest segment strain (-)."""
+    vehicle.  Returns the largest segment strain (-).
+
+    Constant-coefficient laws (simple_laws) take a shorter path with the same physics (no
+    Reynolds number, closed-form inverse of the node mass matrices); results equal the
+    general path's up to round-off."""
+    if simple_laws(prm):
+        return _rhs_simple(r, v, prm, acc, tension)
+    return _rhs_general(r, v, prm, acc, tension)
+
+
+@njit
+def _rhs_general(r, v, prm, acc, tension):
+    """rhs for any force law (steady/forces.py functions per segment, 3x3 adjugate solve)."""
     nseg = r.shape[0] - 1
     ea = prm[I_EA]
     cint = prm[I_CINT]
@@ -192,6 +363,334 @@ def rhs(r, v, prm, acc, tension):
     return eps_max
 
 
+# ----------------------------------------------------------------------------- simple laws, SoA
+# run_block's path for simple_laws.  The state, the RK4 stage state and sums, the accelerations
+# and the per-segment work rows all live in ONE flat array B, row k at B[k * S : k * S + S]
+# with the row length S a compile-time constant.  Every loop below then has no loop-carried
+# state and only constant distances between the rows it reads and writes, so LLVM vectorizes
+# it with no run-time alias checks (with separate arrays those checks made it stay scalar below
+# ~45 segments); error_model="numpy" lets 1/L not raise, so the loops have no early exit.
+# Same operations in the same order as _rhs_simple: the same bits.
+
+#: row length of the SoA block (elements); S - 1 is the most segments the SoA path takes.
+#: Not a multiple of 4 KiB / 8: rows start in different L1 sets (no 4K aliasing).
+S = 1032
+MAX_SOA_SEGMENTS = S - 1
+# row offsets (elements) in the SoA block: state X (r then v), stage state Y, stage sums K (k_r
+# then k_v), accelerations A, segment work W (tension, strain, tangent, half drag - weight)
+X_RX, X_RY, X_RZ, X_VX, X_VY, X_VZ = (k * S for k in range(6))
+Y_RX, Y_RY, Y_RZ, Y_VX, Y_VY, Y_VZ = (k * S for k in range(6, 12))
+K_RX, K_RY, K_RZ, K_VX, K_VY, K_VZ = (k * S for k in range(12, 18))
+A_X, A_Y, A_Z = (k * S for k in range(18, 21))
+W_TEN, W_EPS, W_TX, W_TY, W_TZ, W_HX, W_HY, W_HZ = (k * S for k in range(21, 29))
+N_ROWS = 29
+
+
+@njit(error_model="numpy")
+def _segments_soa(nseg, B, prm):
+    """Per segment j (nodes j, j+1) of the stage state Y into the W rows: tension T (N), strain
+    (-), unit tangent tau and H (N), half its drag on the stretched length minus half its wet
+    weight (Eqs. 13, 22, 27); it puts H + T tau on its lower node and H - T tau on its upper
+    one."""
+    kn, kt, cl, h, b, ia, iah, ia0, q0 = simple_coefficients(prm)
+    ea = prm[I_EA]
+    inv_l0 = 1.0 / prm[I_L0]
+    hw = 0.5 * prm[I_WSEG]
+    cx = prm[I_CURX]
+    cy = prm[I_CURY]
+    cz = prm[I_CURZ]
+    for j in range(nseg):
+        dx = B[Y_RX + j + 1] - B[Y_RX + j]
+        dy = B[Y_RY + j + 1] - B[Y_RY + j]
+        dz = B[Y_RZ + j + 1] - B[Y_RZ + j]
+        L = math.sqrt(dx * dx + dy * dy + dz * dz)
+        il = 1.0 / L
+        tx = dx * il
+        ty = dy * il
+        tz = dz * il
+        eps = L * inv_l0 - 1.0
+        vx0 = B[Y_VX + j]
+        vy0 = B[Y_VY + j]
+        vz0 = B[Y_VZ + j]
+        vx1 = B[Y_VX + j + 1]
+        vy1 = B[Y_VY + j + 1]
+        vz1 = B[Y_VZ + j + 1]
+        ldot = tx * (vx1 - vx0) + ty * (vy1 - vy0) + tz * (vz1 - vz0)
+        ten = ea * eps + cl * ldot
+        ten = ten if (eps > 0.0) & (ten > 0.0) else 0.0
+        ux = 0.5 * (vx0 + vx1) - cx
+        uy = 0.5 * (vy0 + vy1) - cy
+        uz = 0.5 * (vz0 + vz1) - cz
+        vt = ux * tx + uy * ty + uz * tz
+        px = ux - vt * tx
+        py = uy - vt * ty
+        pz = uz - vt * tz
+        vn = math.sqrt(px * px + py * py + pz * pz)
+        ft = kt * L * vt * abs(vt)
+        fn = kn * L * vn
+        B[W_TEN + j] = ten
+        B[W_EPS + j] = eps
+        B[W_TX + j] = tx
+        B[W_TY + j] = ty
+        B[W_TZ + j] = tz
+        B[W_HX + j] = ft * tx - fn * px
+        B[W_HY + j] = ft * ty - fn * py - hw
+        B[W_HZ + j] = ft * tz - fn * pz
+
+
+@njit(error_model="numpy")
+def _nodes_soa(nseg, B, prm):
+    """Accelerations (m/s^2) of the free nodes into the A rows from _segments_soa's W rows:
+    interior nodes by the Woodbury inverse of a I - h (t1 t1^T + t2 t2^T), the body node (with
+    its own loads at the stage velocity) by Sherman-Morrison (simple_coefficients)."""
+    kn, kt, cl, h, b, ia, iah, ia0, q0 = simple_coefficients(prm)
+    for j in range(1, nseg):
+        t1x = B[W_TX + j - 1]
+        t1y = B[W_TY + j - 1]
+        t1z = B[W_TZ + j - 1]
+        tx = B[W_TX + j]
+        ty = B[W_TY + j]
+        tz = B[W_TZ + j]
+        ten = B[W_TEN + j]
+        ten1 = B[W_TEN + j - 1]
+        fx = (B[W_HX + j] + ten * tx) + (B[W_HX + j - 1] - ten1 * t1x)
+        fy = (B[W_HY + j] + ten * ty) + (B[W_HY + j - 1] - ten1 * t1y)
+        fz = (B[W_HZ + j] + ten * tz) + (B[W_HZ + j - 1] - ten1 * t1z)
+        c = t1x * tx + t1y * ty + t1z * tz
+        s1 = t1x * fx + t1y * fy + t1z * fz
+        s2 = tx * fx + ty * fy + tz * fz
+        hc = h * c
+        q = iah / (b * b - hc * hc)
+        w1 = q * (b * s1 + hc * s2)
+        w2 = q * (hc * s1 + b * s2)
+        B[A_X + j] = ia * fx + (w1 * t1x + w2 * tx)
+        B[A_Y + j] = ia * fy + (w1 * t1y + w2 * ty)
+        B[A_Z + j] = ia * fz + (w1 * t1z + w2 * tz)
+    # the body node
+    gx, gy, gz = _body_loads(B[Y_VX], B[Y_VY], B[Y_VZ], prm)
+    tx = B[W_TX]
+    ty = B[W_TY]
+    tz = B[W_TZ]
+    ten = B[W_TEN]
+    fx = (B[W_HX] + ten * tx) + gx
+    fy = (B[W_HY] + ten * ty) + gy
+    fz = (B[W_HZ] + ten * tz) + gz
+    s = tx * fx + ty * fy + tz * fz
+    qs = q0 * s
+    B[A_X] = ia0 * fx + qs * tx
+    B[A_Y] = ia0 * fy + qs * ty
+    B[A_Z] = ia0 * fz + qs * tz
+
+
+@njit(error_model="numpy")
+def _strain_above(nseg, B, lim):
+    bad = False
+    for j in range(nseg):
+        bad |= B[W_EPS + j] > lim
+    return bad
+
+
+@njit
+def _put_vehicle_soa(n, vs, B, x_too):
+    """The vehicle node n's position and velocity (vs[0:6]) into the stage state Y, and also
+    into the state X if x_too."""
+    B[Y_RX + n] = vs[0]
+    B[Y_RY + n] = vs[1]
+    B[Y_RZ + n] = vs[2]
+    B[Y_VX + n] = vs[3]
+    B[Y_VY + n] = vs[4]
+    B[Y_VZ + n] = vs[5]
+    if x_too:
+        B[X_RX + n] = vs[0]
+        B[X_RY + n] = vs[1]
+        B[X_RZ + n] = vs[2]
+        B[X_VX + n] = vs[3]
+        B[X_VY + n] = vs[4]
+        B[X_VZ + n] = vs[5]
+
+
+@njit(error_model="numpy")
+def _stage1(nseg, B, h):
+    """After the first evaluation (Y = X): K = (v, a), Y = X + h (v, a)."""
+    for i in range(nseg):
+        vx = B[X_VX + i]
+        vy = B[X_VY + i]
+        vz = B[X_VZ + i]
+        ax = B[A_X + i]
+        ay = B[A_Y + i]
+        az = B[A_Z + i]
+        B[K_RX + i] = vx
+        B[K_RY + i] = vy
+        B[K_RZ + i] = vz
+        B[K_VX + i] = ax
+        B[K_VY + i] = ay
+        B[K_VZ + i] = az
+        B[Y_RX + i] = B[X_RX + i] + h * vx
+        B[Y_RY + i] = B[X_RY + i] + h * vy
+        B[Y_RZ + i] = B[X_RZ + i] + h * vz
+        B[Y_VX + i] = B[X_VX + i] + h * ax
+        B[Y_VY + i] = B[X_VY + i] + h * ay
+        B[Y_VZ + i] = B[X_VZ + i] + h * az
+
+
+@njit(error_model="numpy")
+def _stage23(nseg, B, h):
+    """After the second or third evaluation (at Y): K += 2 (v_Y, a), Y = X + h (v_Y, a)."""
+    for i in range(nseg):
+        vx = B[Y_VX + i]
+        vy = B[Y_VY + i]
+        vz = B[Y_VZ + i]
+        ax = B[A_X + i]
+        ay = B[A_Y + i]
+        az = B[A_Z + i]
+        B[K_RX + i] += 2.0 * vx
+        B[K_RY + i] += 2.0 * vy
+        B[K_RZ + i] += 2.0 * vz
+        B[K_VX + i] += 2.0 * ax
+        B[K_VY + i] += 2.0 * ay
+        B[K_VZ + i] += 2.0 * az
+        B[Y_RX + i] = B[X_RX + i] + h * vx
+        B[Y_RY + i] = B[X_RY + i] + h * vy
+        B[Y_RZ + i] = B[X_RZ + i] + h * vz
+        B[Y_VX + i] = B[X_VX + i] + h * ax
+        B[Y_VY + i] = B[X_VY + i] + h * ay
+        B[Y_VZ + i] = B[X_VZ + i] + h * az
+
+
+@njit(error_model="numpy")
+def _finish(nseg, B, h6):
+    """After the fourth evaluation: K += (v_Y, a); if every K is finite, X += h6 K and Y = X
+    (the next step's first evaluation point) and return True; else leave X and return False."""
+    bad = False
+    for i in range(nseg):
+        krx = B[K_RX + i] + B[Y_VX + i]
+        kry = B[K_RY + i] + B[Y_VY + i]
+        krz = B[K_RZ + i] + B[Y_VZ + i]
+        kvx = B[K_VX + i] + B[A_X + i]
+        kvy = B[K_VY + i] + B[A_Y + i]
+        kvz = B[K_VZ + i] + B[A_Z + i]
+        B[K_RX + i] = krx
+        B[K_RY + i] = kry
+        B[K_RZ + i] = krz
+        B[K_VX + i] = kvx
+        B[K_VY + i] = kvy
+        B[K_VZ + i] = kvz
+        s = (krx + kvx) + (kry + kvy) + (krz + kvz)
+        bad |= (s - s) != 0.0
+    if bad:
+        return False
+    for i in range(nseg):
+        rx = B[X_RX + i] + h6 * B[K_RX + i]
+        ry = B[X_RY + i] + h6 * B[K_RY + i]
+        rz = B[X_RZ + i] + h6 * B[K_RZ + i]
+        vx = B[X_VX + i] + h6 * B[K_VX + i]
+        vy = B[X_VY + i] + h6 * B[K_VY + i]
+        vz = B[X_VZ + i] + h6 * B[K_VZ + i]
+        B[X_RX + i] = rx
+        B[X_RY + i] = ry
+        B[X_RZ + i] = rz
+        B[X_VX + i] = vx
+        B[X_VY + i] = vy
+        B[X_VZ + i] = vz
+        B[Y_RX + i] = rx
+        B[Y_RY + i] = ry
+        B[Y_RZ + i] = rz
+        B[Y_VX + i] = vx
+        B[Y_VY + i] = vy
+        B[Y_VZ + i] = vz
+    return True
+
+
+@njit
+def _run_block_soa(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
+                   out_r, out_v, out_ten, out_step):
+    """run_block for simple_laws and at most MAX_SOA_SEGMENTS segments: the same steps and
+    stage order on the SoA block."""
+    n = r.shape[0]
+    nseg = n - 1
+    B = np.zeros(N_ROWS * S)
+    for i in range(n):
+        B[X_RX + i] = r[i, 0]
+        B[X_RY + i] = r[i, 1]
+        B[X_RZ + i] = r[i, 2]
+        B[X_VX + i] = v[i, 0]
+        B[X_VY + i] = v[i, 1]
+        B[X_VZ + i] = v[i, 2]
+        B[Y_RX + i] = r[i, 0]
+        B[Y_RY + i] = r[i, 1]
+        B[Y_RZ + i] = r[i, 2]
+        B[Y_VX + i] = v[i, 0]
+        B[Y_VY + i] = v[i, 1]
+        B[Y_VZ + i] = v[i, 2]
+    vst = np.empty(10)
+    vsh = np.empty(10)
+    vs1 = np.empty(10)
+    h = dt
+    h2 = 0.5 * dt
+    h6 = dt / 6.0
+    lim = prm[I_STRETCH]
+    nsamp = 0
+    code = 0
+    done = 0
+    for k in range(nsteps):
+        step = step0 + k
+        t = t_origin + step * dt
+        th = t_origin + (step + 0.5) * dt
+        t1 = t_origin + (step + 1) * dt
+        # stage 1 at X (Y = X; the vehicle node is at t: set at the end of the previous step)
+        if k == 0:
+            vehicle_state(pieces, table, y0, t, vst)
+            _put_vehicle_soa(nseg, vst, B, True)
+        vehicle_state(pieces, table, y0, th, vsh)  # stages 2 and 3 share t + dt/2
+        vehicle_state(pieces, table, y0, t1, vs1)  # stage 4 and the step's end share t + dt
+        _segments_soa(nseg, B, prm)
+        if _strain_above(nseg, B, lim):
+            code = BLOWUP_STRETCH
+            break
+        _nodes_soa(nseg, B, prm)
+        _stage1(nseg, B, h2)
+        # stage 2
+        _put_vehicle_soa(nseg, vsh, B, False)
+        _segments_soa(nseg, B, prm)
+        _nodes_soa(nseg, B, prm)
+        _stage23(nseg, B, h2)
+        # stage 3
+        _segments_soa(nseg, B, prm)
+        _nodes_soa(nseg, B, prm)
+        _stage23(nseg, B, h)
+        # stage 4
+        _put_vehicle_soa(nseg, vs1, B, False)
+        _segments_soa(nseg, B, prm)
+        _nodes_soa(nseg, B, prm)
+        if not _finish(nseg, B, h6):
+            code = BLOWUP_NAN
+            break
+        _put_vehicle_soa(nseg, vs1, B, True)
+        done += 1
+        if (step + 1) % k_out == 0:
+            if nsamp < out_r.shape[0]:
+                _segments_soa(nseg, B, prm)
+                for i in range(n):
+                    out_r[nsamp, i, 0] = B[X_RX + i]
+                    out_r[nsamp, i, 1] = B[X_RY + i]
+                    out_r[nsamp, i, 2] = B[X_RZ + i]
+                    out_v[nsamp, i, 0] = B[X_VX + i]
+                    out_v[nsamp, i, 1] = B[X_VY + i]
+                    out_v[nsamp, i, 2] = B[X_VZ + i]
+                for i in range(nseg):
+                    out_ten[nsamp, i] = B[W_TEN + i]
+                out_step[nsamp] = step + 1
+                nsamp += 1
+    for i in range(n):
+        r[i, 0] = B[X_RX + i]
+        r[i, 1] = B[X_RY + i]
+        r[i, 2] = B[X_RZ + i]
+        v[i, 0] = B[X_VX + i]
+        v[i, 1] = B[X_VY + i]
+        v[i, 2] = B[X_VZ + i]
+    return code, done, nsamp
+
+
 @njit
 def _put_vehicle(vs, r, v):
     n = r.shape[0] - 1
@@ -215,7 +714,6 @@ def _set_vehicle(pieces, table, y0, t, r, v, vs):
     v[n, 2] = vs[5]
 
 
-@njit
 def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
               out_r, out_v, out_ten, out_step):
     """Advance (r, v) in place by up to nsteps RK4 steps of dt (s) from global step step0
@@ -224,7 +722,24 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
     After every global step that is a multiple of k_out a sample (positions, velocities,
     tensions, step number) is written to out_*.  Stops early on a blow-up: a non-finite state
     (code 1) or a segment strain above prm[I_STRETCH] (code 2); the state is then the last good
-    one.  Returns (code, steps done, samples written)."""
+    one.  Returns (code, steps done, samples written).
+
+    Constant-coefficient laws (simple_laws) take a vectorized structure-of-arrays path: the
+    same steps and stages, results equal to the general path's up to round-off.  The choice
+    is made here, in Python (one call per block), so that a run compiles only the path it
+    uses (numba compiles every branch of a jitted function: both paths cost ~3 s each on a
+    fresh cache)."""
+    if _simple_laws_py(prm) and r.shape[0] - 1 <= MAX_SOA_SEGMENTS:
+        return _run_block_soa(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table,
+                              y0, out_r, out_v, out_ten, out_step)
+    return _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table,
+                              y0, out_r, out_v, out_ten, out_step)
+
+
+@njit
+def _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
+                       out_r, out_v, out_ten, out_step):
+    """run_block for any force law (AoS state, _rhs_general)."""
     n = r.shape[0]
     nseg = n - 1
     rs = np.empty_like(r)
@@ -253,7 +768,7 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
             _set_vehicle(pieces, table, y0, t, r, v, vst)
         vehicle_state(pieces, table, y0, th, vsh)  # stages 2 and 3 share t + dt/2
         vehicle_state(pieces, table, y0, t1, vs1)  # stage 4 and the step's end share t + dt
-        emax = rhs(r, v, prm, acc, ten)
+        emax = _rhs_general(r, v, prm, acc, ten)
         if emax > lim:
             code = BLOWUP_STRETCH
             break
@@ -265,7 +780,7 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
                 vs_[i, c] = v[i, c] + h2 * acc[i, c]
         # stage 2
         _put_vehicle(vsh, rs, vs_)
-        rhs(rs, vs_, prm, acc, ten)
+        _rhs_general(rs, vs_, prm, acc, ten)
         for i in range(nseg):
             for c in range(3):
                 kr[i, c] += 2.0 * vs_[i, c]
@@ -274,7 +789,7 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
                 vs_[i, c] = v[i, c] + h2 * acc[i, c]
         # stage 3
         _put_vehicle(vsh, rs, vs_)
-        rhs(rs, vs_, prm, acc, ten)
+        _rhs_general(rs, vs_, prm, acc, ten)
         for i in range(nseg):
             for c in range(3):
                 kr[i, c] += 2.0 * vs_[i, c]
@@ -283,7 +798,7 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
                 vs_[i, c] = v[i, c] + h * acc[i, c]
         # stage 4
         _put_vehicle(vs1, rs, vs_)
-        rhs(rs, vs_, prm, acc, ten)
+        _rhs_general(rs, vs_, prm, acc, ten)
         chk = 0.0
         for i in range(nseg):
             for c in range(3):
@@ -301,7 +816,7 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
         done += 1
         if (step + 1) % k_out == 0:
             if nsamp < out_r.shape[0]:
-                rhs(r, v, prm, acc, ten)
+                _rhs_general(r, v, prm, acc, ten)
                 for i in range(n):
                     for c in range(3):
                         out_r[nsamp, i, c] = r[i, c]
@@ -326,4 +841,26 @@ def rhs_loop(r, v, prm, acc, ten, reps):
     s = 0.0
     for _ in range(reps):
         s += rhs(r, v, prm, acc, ten)
+    return s
+
+
+@njit
+def soa_rhs_loop(r, v, prm, reps):
+    """reps evaluations of run_block's structure-of-arrays right-hand side (simple_laws only)
+    on the state (r, v) (for the benchmark's ns per node per RHS)."""
+    n = r.shape[0]
+    nseg = n - 1
+    B = np.zeros(N_ROWS * S)
+    for i in range(n):
+        B[Y_RX + i] = r[i, 0]
+        B[Y_RY + i] = r[i, 1]
+        B[Y_RZ + i] = r[i, 2]
+        B[Y_VX + i] = v[i, 0]
+        B[Y_VY + i] = v[i, 1]
+        B[Y_VZ + i] = v[i, 2]
+    s = 0.0
+    for _ in range(reps):
+        _segments_soa(nseg, B, prm)
+        _nodes_soa(nseg, B, prm)
+        s += B[A_X]
     return s

@@ -1,0 +1,156 @@
+"""The constant-coefficient fast paths of lumped/kernel.py against its general path.
+
+For constant-coefficient drag (no Reynolds number, no side force) the kernel takes a shorter
+right-hand side (_rhs_simple: closed-form inverse of the node mass matrices) and run_block a
+vectorized structure-of-arrays loop (_run_block_soa).  Same physics, same steps: they must
+agree with the general path (_rhs_general, _run_block_general) to round-off, and with each
+other bit for bit (same operations in the same order, no fastmath)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from lumped import kernel as K
+from lumped.model import LumpedOptions
+from lumped.path import Leg
+from lumped.simulate import Simulation
+from steady.model import Body, Cable, Fluid, System, Tow
+
+
+def _system(**cable):
+    fl = Fluid(density=1025.0, viscosity=1.08e-3, g=9.80665, name="sea water")
+    kw = dict(length=100.0, diameter=0.01, mass_per_length=0.2, EA=1.0e6,
+              normal_drag="constant", cd_normal=1.2, tangential_drag="perimeter", ct=0.008,
+              added_mass_coefficient=1.0)
+    kw.update(cable)
+    cb = Cable(**kw)
+    bd = Body(mass=50.0, volume=0.01, drag_area=0.2, added_mass_coefficient=0.5)
+    return System(fluid=fl, cable=cb, body=bd, tow=Tow(speed=2.0, turn_radius=100.0))
+
+
+def _sim(n, system=None):
+    """An impulsive tow round a 100 m circle from a still hanging cable, as the benchmark's."""
+    system = system or _system()
+    o = LumpedOptions(n_segments=n, initial="hanging", damping_ratio=0.8, stretch_limit=1.0)
+    sim = Simulation(system, [Leg(kind="turn", radius=100.0, direction="port", duration=1e9)],
+                     o, compare=False)
+    sim.v[:-1] = 0.0
+    return sim
+
+
+def _prm(sim):
+    p = sim.disc.prm.copy()
+    p[K.I_CURX], p[K.I_CURY], p[K.I_CURZ] = 0.3, 0.05, -0.2  # every term of the law in play
+    p[K.I_CLA] = 0.05
+    return p
+
+
+def _block(fn, sim, prm, nsteps, dt, k_out, r=None, v=None, step0=0):
+    n = sim.n
+    cap = nsteps // k_out + 2
+    o = (np.zeros((cap, n, 3)), np.zeros((cap, n, 3)), np.zeros((cap, n - 1)),
+         np.zeros(cap, dtype=np.int64))
+    r = sim.r.copy() if r is None else r
+    v = sim.v.copy() if v is None else v
+    res = fn(r, v, 0.0, step0, nsteps, dt, k_out, prm, sim.path.pieces, sim.path.table,
+             sim.path.y0, *o)
+    return res, o, r, v
+
+
+def _moving_state(sim, prm, steps=400):
+    """A state well into the transient (nodes moving, cable curved, tensions varying)."""
+    res, _, r, v = _block(K._run_block_general, sim, prm, steps, sim.dt, 10 ** 9)
+    assert res[0] == K.OK
+    return r, v
+
+
+def test_simple_laws_detection():
+    sim = _sim(10)
+    assert K.simple_laws(sim.disc.prm)
+    lay = _sim(10, _system(ks=1.0, lay="right"))  # a side force: the general path
+    assert lay.disc.prm[K.I_KS] != 0.0 and lay.disc.prm[K.I_LAY] != 0.0
+    assert not K.simple_laws(lay.disc.prm)
+    paper = _sim(10, _system(normal_drag="paper", tangential_drag="paper"))
+    assert not K.simple_laws(paper.disc.prm)
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 20, 45])
+def test_simple_rhs_matches_general(n):
+    sim = _sim(n)
+    prm = _prm(sim)
+    r, v = _moving_state(sim, prm)
+    a1, a2 = np.zeros_like(r), np.zeros_like(r)
+    t1, t2 = np.zeros(n), np.zeros(n)
+    e1 = K._rhs_general(r, v, prm, a1, t1)
+    e2 = K._rhs_simple(r, v, prm, a2, t2)
+    assert e1 == e2  # the same strain formula
+    # tensions: the same law; c_int * ldot / L0 vs (c_int / L0) * ldot: a few ulp
+    assert np.allclose(t1, t2, rtol=1e-13, atol=0.0)
+    # accelerations: adjugate vs Woodbury / Sherman-Morrison, drag f_n V_perp / V_n vs
+    # K L V_n V_perp: round-off of the node's force (tension differences of ~1e3 N, so
+    # relative to the largest tension over the node mass)
+    scale = t1.max() / sim.disc.prm[K.I_MSEG]
+    assert np.abs(a1[:-1] - a2[:-1]).max() < 1e-12 * scale
+    # the public rhs dispatches to the simple path
+    a3, t3 = np.zeros_like(r), np.zeros(n)
+    assert K.rhs(r, v, prm, a3, t3) == e2
+    assert np.array_equal(a3, a2) and np.array_equal(t3, t2)
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 20, 45])
+def test_soa_block_matches_general(n):
+    sim = _sim(n)
+    prm = _prm(sim)
+    r, v = _moving_state(sim, prm)
+    nst, k_out = 600, 50
+    g, og, rg, vg = _block(K._run_block_general, sim, prm, nst, sim.dt, k_out, r.copy(),
+                           v.copy())
+    s, os_, rs, vs = _block(K.run_block, sim, prm, nst, sim.dt, k_out, r.copy(), v.copy())
+    assert g == s == (K.OK, nst, nst // k_out)
+    ns = s[2]
+    assert np.array_equal(og[3][:ns], os_[3][:ns])
+    # round-off differences of the right-hand side carried over 600 steps of a damped,
+    # stable transient: far below any physical scale (1e-10 of the cable length, of the
+    # tow speed and of the largest tension)
+    assert np.abs(rg - rs).max() < 1e-10 * 100.0
+    assert np.abs(vg - vs).max() < 1e-10 * 2.0
+    assert np.abs(og[2][:ns] - os_[2][:ns]).max() < 1e-10 * og[2][:ns].max()
+    assert np.abs(og[0][:ns] - os_[0][:ns]).max() < 1e-10 * 100.0
+    # the vehicle node is on the path in both
+    assert np.array_equal(rg[-1], rs[-1]) and np.array_equal(vg[-1], vs[-1])
+    # sampled tensions are the public kernel's on the sampled state, bit for bit
+    ten = np.zeros(n)
+    K.tensions(os_[0][ns - 1], os_[1][ns - 1], prm, ten)
+    assert np.array_equal(ten, os_[2][ns - 1])
+
+
+def test_soa_block_restart_is_exact():
+    """Two blocks give the same bits as one (the SoA copy in and out is exact)."""
+    sim = _sim(20)
+    prm = sim.disc.prm
+    one, o1, r1, v1 = _block(K.run_block, sim, prm, 300, sim.dt, 7)
+    a, _, ra, va = _block(K.run_block, sim, prm, 130, sim.dt, 7)
+    b, o2, rb, vb = _block(K.run_block, sim, prm, 170, sim.dt, 7, ra, va, step0=130)
+    assert one[0] == a[0] == b[0] == K.OK
+    assert np.array_equal(r1, rb) and np.array_equal(v1, vb)
+    assert np.array_equal(o1[3][one[2] - b[2]:one[2]], o2[3][:b[2]])
+    assert np.array_equal(o1[0][one[2] - b[2]:one[2]], o2[0][:b[2]])
+
+
+@pytest.mark.parametrize("factor,code", [(1.6, K.BLOWUP_STRETCH), (1.6, K.BLOWUP_NAN)])
+def test_soa_blowups_match_general(factor, code):
+    """Above the RK4 limit both paths stop at the same step with the same code and keep the
+    same last good state (to round-off)."""
+    sim = _sim(20)
+    prm = sim.disc.prm.copy()
+    # stretch limit: a strain above 1 % (ends as a stretch blow-up); or none (ends as NaN/inf)
+    prm[K.I_STRETCH] = 0.01 if code == K.BLOWUP_STRETCH else math.inf
+    dt = factor * 2.79 / sim.disc.omega_axial
+    g, _, rg, vg = _block(K._run_block_general, sim, prm, 20000, dt, 10 ** 9)
+    s, _, rs, vs = _block(K.run_block, sim, prm, 20000, dt, 10 ** 9)
+    assert g[0] == s[0] == code
+    assert g[1] == s[1] < 20000
+    assert np.all(np.isfinite(rs)) and np.all(np.isfinite(vs))
+    scale = np.abs(rg).max()
+    assert np.abs(rg - rs).max() <= 1e-6 * scale  # an unstable run: round-off grows fast
