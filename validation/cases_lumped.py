@@ -77,7 +77,7 @@ def _like_with_like(ctx, name, presets, n, tol_q, tol_lag, tol_shape):
     colors = ("C0", "C1", "C2", "C3")
     for k, pre in enumerate(presets):
         sysm = system(preset(pre))
-        res, sim = run_turn(sysm, n)
+        res, sim = run_turn(sysm, n, start="straight")
         lg = res.legs[0]
         sol = reference(sysm, sim.disc.EA)
         ld = lg.settled
@@ -117,8 +117,10 @@ def _like_with_like(ctx, name, presets, n, tol_q, tol_lag, tol_shape):
       group="lumped")
 def lumped_vs_steady_fast(ctx):
     """The fig5 preset (6 kn, 1000 ft, 6000 ft cable) through the lumped model with N = 20
-    segments, integrated in the time domain until the shape stops changing in the turning frame
-    (tol 1e-4 of the length per revolution), against the steady solver with matched options:
+    segments, integrated in the time domain from the straight tow (the rudder goes over at
+    t = 0; the simulator starts on the discrete straight-tow equilibrium, so the run has to
+    travel to the turn's state) until the shape stops changing in the turning frame (tol 1e-4
+    of the length per revolution), against the steady solver with matched options:
     elastic with the lumped model's EA (1e11 Pa x A for the paper's inextensible cable), Morison
     added mass, the paper's drag laws (both models call steady/forces.py).
 
@@ -138,13 +140,17 @@ def lumped_vs_steady_fast(ctx):
 def lumped_vs_steady(ctx):
     """fig5, fig8-left, fig8-right (stranded K_s = 10, side force) and aerial-orbit (5 km wire,
     60 m/s, 600 m radius, air) through the lumped model with N = 40, settled in the time
-    domain, against the elastic Morison steady solver with the lumped model's EA.
+    domain from the straight tow (turn entry at t = 0, as in lumped-vs-steady-fast), against the elastic Morison steady solver with the lumped model's EA.
 
     Tolerances at N = 40: 1 % on body radius, depth and top tension; 0.03 rad on the lag; whole
     shape 2e-3 of the length on R(s) and depth(s), 0.03 rad on theta(s), 1 % of T(l) on T(s).
     Why: O(1/N^2) convergence (lumped-convergence) with measured errors at N = 40 of about
     0.4 % (R0 of fig5, 1.2 % of the aerial R0 scaled by the 65 m radius: 0.3 % of it) and
-    0.34 % (top tension); the tolerance is 2-3x the expected error.  Note (options-worth): the
+    0.34 % (top tension); the tolerance is 2-3x the expected error.  The default settle
+    tolerance (1e-4 l of motion per revolution) adds up to ~0.5 % of the small R0: started on
+    the turn's own equilibrium instead (an earlier version), R0 came out 0.60 % (fig8-left) and
+    0.28 % (aerial) off, against 0.06 % and 0.76 % from the straight tow (lumped-convergence
+    check 3).  Note (options-worth): the
     unmatched options (paper added mass, inextensible cable) shift these quantities by less
     than this tolerance in these cases (1e-5 and 0.05-0.3 %), so at N = 40 this case checks the
     lumped model's physics and discretization, not the option matching; lumped-convergence
