@@ -427,9 +427,15 @@ def stability(system: System, solution=None, n_segments: int = 40, *,
     solver's ``solution`` (a steady.solver.Solution of this system; None: the continuum
     solver's solution for the system's tow) at N = n_segments, and a verdict.
 
-    Verdict: 'unstable' if some eigenvalue has Re > tol, 'stable' if all have Re < -tol,
-    else 'marginal', with tol = rel_tol * max |lambda| (the round-off level of the
-    finite-difference linearization relative to the stiff axial modes) + 1e-9 1/s."""
+    Verdict, with tol = rel_tol * max |lambda| (the round-off level of the finite-difference
+    linearization relative to the stiff axial modes) + 1e-9 1/s:
+    'unstable' if some eigenvalue has Re > tol (a mode grows as exp(Re t));
+    'marginal' if the leading eigenvalue is real and within tol of 0 (a neutral static
+    direction: at or next to a fold, where two steady solutions meet);
+    'stable' otherwise -- including oscillatory modes whose damping is below tol: the
+    high cable modes in a thin fluid (air, or the whirl cases) are damped only by a
+    |Re| ~ 1e-7 .. 1e-5 1/s that the linearization cannot resolve against its stiffest
+    mode, but they do not grow (max_real says how small the margin is)."""
     if eq is None:
         eq = equilibrium(system, n_segments, options=options, solution=solution)
     a = linearization(eq)
@@ -437,5 +443,10 @@ def stability(system: System, solution=None, n_segments: int = 40, *,
     ev = ev[np.argsort(-ev.real, kind="stable")]
     mr = float(ev[0].real)
     tol = rel_tol * float(np.max(np.abs(ev))) + 1e-9
-    verdict = "unstable" if mr > tol else ("stable" if mr < -tol else "marginal")
+    if mr > tol:
+        verdict = "unstable"
+    elif mr >= -tol and abs(ev[0].imag) <= tol:
+        verdict = "marginal"
+    else:
+        verdict = "stable"
     return Stability(eigenvalues=ev, max_real=mr, verdict=verdict, equilibrium=eq, tol=tol)
