@@ -399,7 +399,7 @@ def straight_tow(ctx):
 
     name = "straight-tow"
     sysm = system(preset("fig5", tow={"turn_radius": "inf"}))
-    res, sim = run_turn(sysm, 80)
+    res, sim = run_turn(sysm, 80, initial="hanging")
     sol = reference(sysm, sim.disc.EA)
     X = settled_vehicle_frame(res, sim)
     t_top = 1.5 * res.tension[-1] - 0.5 * res.tension[-2]
