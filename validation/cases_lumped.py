@@ -362,8 +362,9 @@ def options_worth(ctx):
       "mode", tags=("full",), group="lumped")
 def straight_tow(ctx):
     """The fig5 cable and sphere towed straight at 6 kn (tow.turn_radius = inf), lumped N = 80
-    settled in the time domain (straight leg, shape still over a window) against the steady
-    solver's straight-tow mode, elastic with the lumped model's EA, Morison (irrelevant in
+    settled in the time domain (straight leg, shape still over a window) from the cable
+    hanging still below the vehicle (lumped.initial = 'hanging'; the default start is the
+    discrete equilibrium itself), against the steady solver's straight-tow mode, elastic with the lumped model's EA, Morison (irrelevant in
     straight tow: no acceleration).  Like with like: node i (i = 0 the body) against the
     elastic continuum profile at its unstretched arc length s_i = i l / N (the profile carries
     the stretch), segment j's tension against the continuum T at the segment's midpoint
