@@ -420,6 +420,45 @@ def linearization(eq: Equilibrium) -> np.ndarray:
     return a
 
 
+_BLAS = []
+
+
+def _blas_lib():
+    """numpy's bundled OpenBLAS (ctypes), or None."""
+    if not _BLAS:
+        lib = None
+        try:
+            import ctypes
+            import glob
+            import os
+
+            d = os.path.join(os.path.dirname(np.__file__), "..", "numpy.libs")
+            for f in glob.glob(os.path.join(d, "*openblas*")):
+                cand = ctypes.CDLL(f)
+                if hasattr(cand, "scipy_openblas_set_num_threads64_"):
+                    lib = cand
+                    break
+        except Exception:  # pragma: no cover - another BLAS: leave it alone
+            lib = None
+        _BLAS.append(lib)
+    return _BLAS[0]
+
+
+def eigenvalues(a: np.ndarray) -> np.ndarray:
+    """np.linalg.eigvals with numpy's OpenBLAS on one thread: a 240 x 240 eigenproblem takes
+    40 ms single-threaded, but up to seconds when its threads spin against other processes on
+    a loaded machine."""
+    lib = _blas_lib()
+    if lib is None:
+        return np.linalg.eigvals(a)
+    n0 = int(lib.scipy_openblas_get_num_threads64_())
+    lib.scipy_openblas_set_num_threads64_(1)
+    try:
+        return np.linalg.eigvals(a)
+    finally:
+        lib.scipy_openblas_set_num_threads64_(n0)
+
+
 def stability(system: System, solution=None, n_segments: int = 40, *,
               options: LumpedOptions | None = None, eq: Equilibrium | None = None,
               rel_tol: float = 1e-9) -> Stability:
@@ -439,7 +478,7 @@ def stability(system: System, solution=None, n_segments: int = 40, *,
     if eq is None:
         eq = equilibrium(system, n_segments, options=options, solution=solution)
     a = linearization(eq)
-    ev = np.linalg.eigvals(a)
+    ev = eigenvalues(a)
     ev = ev[np.argsort(-ev.real, kind="stable")]
     mr = float(ev[0].real)
     tol = rel_tol * float(np.max(np.abs(ev))) + 1e-9

@@ -43,6 +43,13 @@ def register(subparsers) -> None:
     _add_solve_options(p)
     p.add_argument("--profile", action="store_true",
                    help="also print the cable profile (11 points) of each solution")
+    st = p.add_mutually_exclusive_group()
+    st.add_argument("--stability", metavar="N", default=None,
+                    help="segments of the lumped model whose eigenvalues, linearized about "
+                         "each solution in the turning frame, say whether it is stable "
+                         "(default 40; ~20-50 ms per solution)")
+    st.add_argument("--no-stability", dest="no_stability", action="store_true",
+                    help="do not compute the stability of the solutions")
     p.set_defaults(func=run_steady, steady_command=None)
     sub = p.add_subparsers(dest="steady_command", metavar="SUBCOMMAND")
     s = sub.add_parser(
@@ -194,6 +201,75 @@ def E_text(code) -> str:
     return STATUS_TEXT[int(code)]
 
 
+DEFAULT_STABILITY_N = 40
+
+
+def _stability_n(args) -> int | None:
+    if getattr(args, "no_stability", False):
+        return None
+    v = getattr(args, "stability", None)
+    if v is None:
+        return DEFAULT_STABILITY_N
+    try:
+        n = int(v)
+    except ValueError:
+        n = 0
+    if n < 2 or n > 400:
+        raise InputError("--stability", v, "a whole number of segments from 2 to 400")
+    return n
+
+
+def solution_stability(system, solutions, n: int) -> list[dict[str, Any]]:
+    """Per solution: the lumped model's discrete equilibrium nearest it (N = n segments,
+    Morison added mass, the cable's EA or the lumped default) and the eigenvalues of its
+    turning-frame linearization (lumped/equilibrium.py ``stability``).  Each entry:
+    verdict ('stable' | 'unstable' | 'marginal' | 'unknown'), max_real (1/s), leading
+    [re, im] (1/s), growth_time (s, unstable only), n_segments, message (if unknown).
+    The lumped package is imported here only (steady itself does not depend on it)."""
+    from lumped.equilibrium import stability
+
+    out = []
+    for sol in solutions:
+        try:
+            st = stability(system, sol, n)
+        except Exception as e:  # Newton off this solution, or a singular linearization
+            out.append({"verdict": "unknown", "message": f"{type(e).__name__}: {e}",
+                        "n_segments": n})
+            continue
+        lead = st.eigenvalues[0]
+        out.append({"verdict": st.verdict, "max_real": float(st.max_real),
+                    "leading": [float(lead.real), float(lead.imag)],
+                    "growth_time": float(st.growth_time) if st.max_real > 0 and
+                    st.verdict == "unstable" else None,
+                    "n_segments": n, "tol": float(st.tol),
+                    "equilibrium_R0": (float(st.equilibrium.body_radius)
+                                       if math.isfinite(st.equilibrium.body_radius) else None),
+                    "equilibrium_depth": float(st.equilibrium.depth)})
+    return out
+
+
+def format_stability(stab: list[dict[str, Any]]) -> str:
+    if not stab:
+        return ""
+    n = stab[0]["n_segments"]
+    lines = [f"stability (eigenvalues of the lumped model, N = {n}, linearized about each "
+             f"solution in the frame turning with the vehicle):"]
+    for k, d in enumerate(stab):
+        if d["verdict"] == "unknown":
+            lines.append(f"{k + 1:>2} unknown: {d['message']}")
+            continue
+        re_, im = d["leading"]
+        ev = f"{re_:+.3g}" + (f" {'+-'} {abs(im):.3g}i" if im != 0.0 else "")
+        txt = f"{k + 1:>2} {d['verdict']:<9} leading eigenvalue {ev} 1/s"
+        if d["verdict"] == "unstable":
+            txt += f" (grows e-fold in {d['growth_time']:.3g} s)"
+        lines.append(txt)
+    lines.append("  (unstable: a disturbance grows as exp(Re t) and the system leaves this "
+                 "solution; stable: every mode decays or, if |Re| is below the round-off "
+                 "level, stays bounded; marginal: a real eigenvalue ~0, at a fold)")
+    return "\n".join(lines)
+
+
 # ----------------------------------------------------------------------------- handlers
 def run_steady(args) -> int:
     from towline.scenario import scenario_from_args
@@ -203,16 +279,23 @@ def run_steady(args) -> int:
     _check_json_target(args.json)
     import steady.solver as S
 
+    nst = _stability_n(args)
     S.setup(sc.system, options)  # option/system compatibility (e.g. --elastic needs cable.EA)
     res = S.solve(sc.system, options)
+    stab = solution_stability(sc.system, res.solutions, nst) if nst and res.solutions else []
     if args.json:
         d = res.to_dict()
         d["scenario"] = {"source": sc.source_name}
+        if stab and isinstance(d.get("solutions"), list):
+            for sd, st in zip(d["solutions"], stab):
+                sd["stability"] = st
         _write_json(args.json, d)
     if args.json != "-":
         desc = sc.raw.get("description", "")
         title = f"towline steady: {sc.source_name}" + (f" -- {desc}" if desc else "")
         print(format_result(res, title, profile=args.profile))
+        if stab:
+            print(format_stability(stab))
     return 0 if res.ok else 1
 
 
