@@ -528,15 +528,18 @@ TEN_TOL = 1e-5  # Newton stops when its last axial correction is below this of m
 
 # internal state vector `ist` carried between blocks (float64)
 (S_H, S_TOL, S_LEN, S_STEPS, S_REJECT, S_NFAIL, S_NJAC, S_NRHS, S_HMIN, S_HMAX,
- S_NREF, S_HCAP) = range(12)
-N_IST = 12
+ S_NREF, S_HCAP, S_HAVE_ACC) = range(13)
+N_IST = 13  # then, with new_state(n_nodes=...): the stage derivative acc (n_nodes, 3)
 
 
 def new_state(length: float, tol: float = 1e-5, h0: float = 0.05, hmax: float = math.inf,
-              hmin: float = 1e-9) -> np.ndarray:
+              hmin: float = 1e-9, n_nodes: int = 0) -> np.ndarray:
     """The stepper's carried state: first step h0 (s), tolerance tol (fraction of the cable
-    length, per step, on positions and on h times velocities), counters."""
-    ist = np.zeros(N_IST)
+    length, per step, on positions and on h times velocities), counters; with n_nodes, room
+    for the last step's derivative (the implicit relation's accelerations) so the next block
+    starts from it instead of rhs at the block start (whose stiff axial components carry the
+    Newton residual amplified by EA / L0: a noisy first stage)."""
+    ist = np.zeros(N_IST + 3 * int(n_nodes))
     ist[S_H] = h0
     ist[S_TOL] = tol
     ist[S_LEN] = length
@@ -563,6 +566,39 @@ def _newton_matrix(lo_r, di_r, up_r, lo_v, di_v, up_v, dh, lo, di, up, sinv, cp)
                 lo[i, a, b] = -dh * lo_v[i, a, b] - h2 * lo_r[i, a, b]
                 up[i, a, b] = -dh * up_v[i, a, b] - h2 * up_r[i, a, b]
     return block_factor(lo, di, up, sinv, cp)
+
+
+@njit
+def _project_predictor(r0, rb, vp, dh, rs, rt):
+    """Put the predicted stage positions rb + dh vp back on the segment lengths of r0 (the
+    step start), from the prescribed vehicle node rs[N] down, keeping each predicted segment
+    direction; vp follows (r = rb + dh v).  Why: an extrapolated node next to the vehicle
+    (which moves exactly on its path) is off by O((Omega tau)^3 R), already a strain of
+    1e-3 on a 1000 ft turn at tau = 4 s -- tenfold the cable's working strain -- so the
+    predictor starts Newton with slack or hugely overstretched segments, and it diverges."""
+    n = r0.shape[0] - 1
+    for i in range(n):
+        for c in range(3):
+            rt[i, c] = rb[i, c] + dh * vp[i, c]
+    for c in range(3):
+        rt[n, c] = rs[n, c]
+    for j in range(n - 1, -1, -1):
+        a0 = r0[j + 1, 0] - r0[j, 0]
+        a1 = r0[j + 1, 1] - r0[j, 1]
+        a2 = r0[j + 1, 2] - r0[j, 2]
+        l0 = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+        # direction: the predicted chord (rt[j + 1] already projected: use the unprojected
+        # predicted node j against it)
+        d0 = rt[j + 1, 0] - rt[j, 0]
+        d1 = rt[j + 1, 1] - rt[j, 1]
+        d2 = rt[j + 1, 2] - rt[j, 2]
+        f = l0 / math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        rt[j, 0] = rt[j + 1, 0] - f * d0
+        rt[j, 1] = rt[j + 1, 1] - f * d1
+        rt[j, 2] = rt[j + 1, 2] - f * d2
+    for i in range(n):
+        for c in range(3):
+            vp[i, c] = (rt[i, c] - rb[i, c]) / dh
 
 
 @njit
@@ -748,6 +784,11 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
     next_step = (step0 // k_out + 1) * k_out  # next global step with a sample
     _vehicle(pieces, table, y0, t, r, v, vst)
     emax = rhs(r, v, prm, acc0, ten)
+    carry = ist.shape[0] >= N_IST + 3 * n
+    if carry and ist[S_HAVE_ACC] == 1.0:
+        for i in range(nseg):
+            for c in range(3):
+                acc0[i, c] = ist[N_IST + 3 * i + c]
     ist[S_NRHS] += 1
     if emax > lim:
         return K.BLOWUP_STRETCH, 0, 0
@@ -807,6 +848,8 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
                     v2[i, c] = _hermite(th2, hp, vp, accp, v, acc0, i, c)
                 else:
                     v2[i, c] = v[i, c] + GAMMA * hs * acc0[i, c]
+        _vehicle(pieces, table, y0, t2, r2, v2, vst)
+        _project_predictor(r, rb, v2, dh, r2, rt)
         st, its, em2, nref = _stage(r2, v2, rb, vb, dh, t2, prm, pieces, table, y0, acc2,
                                     ten, lo, di, up, sinv, cp, g, vst, scale, MAXIT, sj, jm,
                                     ws, rt, dten)
@@ -820,6 +863,8 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
                     rb[i, c] = r[i, c] + W_TR * hs * (v[i, c] + v2[i, c])
                     vb[i, c] = v[i, c] + W_TR * hs * (acc0[i, c] + acc2[i, c])
                     v3[i, c] = v[i, c] + (v2[i, c] - v[i, c]) / GAMMA  # predictor
+            _vehicle(pieces, table, y0, t + hs, r3, v3, vst)
+            _project_predictor(r, rb, v3, dh, r3, rt)
             st, its, em3, nref = _stage(r3, v3, rb, vb, dh, t + hs, prm, pieces, table, y0,
                                         acc3, ten, lo, di, up, sinv, cp, g, vst, scale, MAXIT,
                                         sj, jm, ws, rt, dten)
@@ -924,6 +969,11 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
             h = max(h, hs * fac) if hs < h else hs * fac
     ist[S_H] = h
     ist[S_HCAP] = hcap
+    if carry:
+        for i in range(nseg):
+            for c in range(3):
+                ist[N_IST + 3 * i + c] = acc0[i, c]
+        ist[S_HAVE_ACC] = 1.0
     if code != K.OK:
         done = int(math.floor((t - t_origin) / dt + 1e-9)) - step0
         if done < 0:

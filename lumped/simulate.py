@@ -316,7 +316,7 @@ class Simulation:
             self._sampled0 = False
             self.ist = None
         if o.stepper == "implicit" and self.ist is None:
-            self.ist = I.new_state(self.length, tol=self.step_tol,
+            self.ist = I.new_state(self.length, tol=self.step_tol, n_nodes=self.n,
                                    hmax=float(o.dt) if o.dt is not None else math.inf)
         if o.stepper == "implicit":
             self.ist[I.S_TOL] = self.step_tol
@@ -511,14 +511,20 @@ class Simulation:
         return float(rows[-1, P_T0]) if len(rows) else math.nan
 
     def _update(self, blk: SampleBlock, steps: np.ndarray):
-        """History and convergence measure, per sample."""
+        """History per sample; the convergence measure once per block, at its last history
+        sample (convergence is decided only at block ends, so the decision is the same as
+        with a measure at every sample; the stream's per-sample ``convergence`` holds the
+        latest measure).  A measure costs O(window history x N): at every sample it was most
+        of a run's wall time once the implicit stepper made the stepping cheap."""
         L = self.length
         he = self.k_out * self._hist_every(self.cur_leg)
+        pending = -1
         for i in range(len(blk)):
             li = int(blk.leg[i])
             if li != self.cur_leg:
                 self._leg_changed(li, float(blk.t[i]))
                 he = self.k_out * self._hist_every(li)
+                pending = -1
             if steps[i] % he == 0:
                 h = self.hist
                 X = self._vehicle_frame(blk.r[i], blk.vehicle_pos[i], blk.vehicle_heading[i])
@@ -535,17 +541,26 @@ class Simulation:
                     h.X.pop(0)
                     h.br.pop(0)
                     h.bd.pop(0)
-                t_ss = self._steady_start(li)
-                if t - t_ss >= W * (1 - 1e-9) and h.t[0] >= t_ss - 1e-9 * W:
-                    Xs = np.asarray(h.X)
-                    disp = float(np.max(np.linalg.norm(Xs - X[None], axis=2)))
-                    br = np.asarray(h.br)
-                    pbr = float(np.ptp(br)) if np.all(np.isfinite(br)) else 0.0
-                    pbd = float(np.ptp(np.asarray(h.bd)))
-                    h.measure = max(disp, pbr, pbd) / L
-                else:
-                    h.measure = math.nan
+                pending = i
             blk.convergence[i] = self.hist.measure
+        if pending >= 0:
+            h = self.hist
+            li = self.cur_leg
+            W = self._window(li)
+            t = h.t[-1]
+            X = h.X[-1]
+            t_ss = self._steady_start(li)
+            if t - t_ss >= W * (1 - 1e-9) and h.t[0] >= t_ss - 1e-9 * W:
+                Xs = np.asarray(h.X)
+                d = Xs - X[None]
+                disp = float(np.sqrt(np.max(np.einsum("knc,knc->kn", d, d))))
+                br = np.asarray(h.br)
+                pbr = float(np.ptp(br)) if np.all(np.isfinite(br)) else 0.0
+                pbd = float(np.ptp(np.asarray(h.bd)))
+                h.measure = max(disp, pbr, pbd) / L
+            else:
+                h.measure = math.nan
+            blk.convergence[pending:] = h.measure
 
     def _leg_changed(self, li: int, t: float):
         self.legs[self.cur_leg].t_end = self.path.leg_starts[li] if li < len(
