@@ -319,7 +319,7 @@ def path_from_section(sec: dict[str, Any], tow) -> tuple[list[Leg], str]:
     return [leg_from_dict(d, i) for i, d in enumerate(raw)], start
 
 
-def default_legs(tow, transition: float = 0.0) -> list[Leg]:
+def default_legs(tow, transition: float = DEFAULT_TRANSITION) -> list[Leg]:
     if tow.straight:
         return [Leg(kind="straight", until="converged", transition=transition)]
     return [Leg(kind="turn", radius=tow.turn_radius, direction=tow.turn, until="converged",

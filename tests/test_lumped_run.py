@@ -147,7 +147,12 @@ def test_default_legs_enter_and_exit_the_turn_with_stream_fields(stepper):
     assert np.array_equal(s.vehicle_pos, s.r[:, -1])
     assert np.all(np.diff(s.t) > 0) and set(np.unique(s.leg)) == {0, 1}
     turn = s.leg == 0
-    assert np.all(np.isfinite(s.body_radius[turn])) and np.all(np.isnan(s.body_radius[~turn]))
+    # a turn centre exists while the path is curved: on the turn, and during the exit ramp
+    from lumped.path import DEFAULT_TRANSITION
+    t_exit = res.legs[1].t_start
+    straight = (s.leg == 1) & (s.t > t_exit + DEFAULT_TRANSITION)
+    curved = turn & (s.t > res.legs[0].t_start)  # the entry ramp starts from zero curvature
+    assert np.all(np.isfinite(s.body_radius[curved])) and np.all(np.isnan(s.body_radius[straight]))
     assert np.all(s.body_depth > 0)
     assert sum(len(b) for b in rec.blocks) == len(s) and len(rec.closed) == 1
     assert rec.meta.steady_overlay is not None and rec.meta.steady_overlay.shape[1] == 3
