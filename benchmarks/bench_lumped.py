@@ -169,15 +169,15 @@ def bench_n(n, t_speed, quick):
         res = sim.run(keep_samples=False)
         best = min(best, res.wall_seconds)
     row["wall_ours"] = best / res.t
-    # ns per node per RHS (pure kernel, in a loop): the right-hand side run_block uses (for
-    # these constant-coefficient laws the structure-of-arrays one)
+    # ns per node per RHS (pure kernel, in a loop): the right-hand side run_block uses (the
+    # structure-of-arrays one up to K.MAX_SOA_SEGMENTS segments)
     acc = np.zeros_like(sim.r)
     ten = np.zeros(n)
     reps = max(10, int(3e6 / n))
     prm = sim.disc.prm
-    if K.simple_laws(prm):
+    if n <= K.MAX_SOA_SEGMENTS:
         def loop(k):
-            K.soa_rhs_loop(sim.r, sim.v, prm, k)
+            K.soa_rhs_loop(sim.r, sim.v, prm, k, None if K.simple_laws(prm) else prm)
     else:
         def loop(k):
             K.rhs_loop(sim.r, sim.v, prm, acc, ten, k)

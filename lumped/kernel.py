@@ -51,7 +51,7 @@ OK, BLOWUP_NAN, BLOWUP_STRETCH = 0, 1, 2
 
 
 def _simple_laws_py(prm):
-    """simple_laws, in Python (no compile)."""
+    """simple_laws in Python (run_block's choice, without compiling anything)."""
     no_side = prm[I_KS] == 0.0 or prm[I_LAY] == 0.0 or prm[I_RHO] == 0.0 or prm[I_MU] == 0.0
     ct = int(prm[I_CTLAW])
     return bool(int(prm[I_CDLAW]) == CD_CONSTANT and (ct == CT_DIAMETER or ct == CT_PERIMETER)
@@ -363,14 +363,16 @@ def _rhs_general(r, v, prm, acc, tension):
     return eps_max
 
 
-# ----------------------------------------------------------------------------- simple laws, SoA
-# run_block's path for simple_laws.  The state, the RK4 stage state and sums, the accelerations
+# ----------------------------------------------------------------------------- SoA path
+# run_block's path up to MAX_SOA_SEGMENTS segments.  The state, the RK4 stage state and sums, the accelerations
 # and the per-segment work rows all live in ONE flat array B, row k at B[k * S : k * S + S]
 # with the row length S a compile-time constant.  Every loop below then has no loop-carried
 # state and only constant distances between the rows it reads and writes, so LLVM vectorizes
 # it with no run-time alias checks (with separate arrays those checks made it stay scalar below
 # ~45 segments); error_model="numpy" lets 1/L not raise, so the loops have no early exit.
-# Same operations in the same order as _rhs_simple: the same bits.
+# For simple_laws one segment loop (_segments_soa) does it all, with the same operations in the
+# same order as _rhs_simple (the same bits); other laws take three (_geometry_soa, _laws_soa
+# calling steady/forces.py per segment, _drag_soa).  Nodes: _nodes_soa for both.
 
 #: row length of the SoA block (elements); S - 1 is the most segments the SoA path takes.
 #: Not a multiple of 4 KiB / 8: rows start in different L1 sets (no 4K aliasing).
@@ -383,7 +385,7 @@ Y_RX, Y_RY, Y_RZ, Y_VX, Y_VY, Y_VZ = (k * S for k in range(6, 12))
 K_RX, K_RY, K_RZ, K_VX, K_VY, K_VZ = (k * S for k in range(12, 18))
 A_X, A_Y, A_Z = (k * S for k in range(18, 21))
 W_TEN, W_EPS, W_TX, W_TY, W_TZ, W_HX, W_HY, W_HZ = (k * S for k in range(21, 29))
-N_ROWS = 29
+N_ROWS = 35  # with the general laws' rows W_VT .. W_CS below
 
 
 @njit(error_model="numpy")
@@ -480,6 +482,126 @@ def _nodes_soa(nseg, B, prm):
     B[A_X] = ia0 * fx + qs * tx
     B[A_Y] = ia0 * fy + qs * ty
     B[A_Z] = ia0 * fz + qs * tz
+
+
+# general force laws on the SoA block: geometry (vectorized), the laws of steady/forces.py per
+# segment (scalar: they branch on Re_n and call log / pow), then the drag vectors (vectorized)
+W_VT, W_VN, W_L, W_CT, W_CN, W_CS = (k * S for k in range(29, 35))
+
+
+@njit(error_model="numpy")
+def _geometry_soa(nseg, B, prm):
+    """Per segment of the stage state Y: tension, strain, tangent (as _segments_soa), stretched
+    length L (m), relative flow V_t (signed) and V_n = |V_perp| (m/s), Eq. (21)."""
+    ea = prm[I_EA]
+    inv_l0 = 1.0 / prm[I_L0]
+    cl = prm[I_CINT] / prm[I_L0]
+    cx = prm[I_CURX]
+    cy = prm[I_CURY]
+    cz = prm[I_CURZ]
+    for j in range(nseg):
+        dx = B[Y_RX + j + 1] - B[Y_RX + j]
+        dy = B[Y_RY + j + 1] - B[Y_RY + j]
+        dz = B[Y_RZ + j + 1] - B[Y_RZ + j]
+        L = math.sqrt(dx * dx + dy * dy + dz * dz)
+        il = 1.0 / L
+        tx = dx * il
+        ty = dy * il
+        tz = dz * il
+        eps = L * inv_l0 - 1.0
+        vx0 = B[Y_VX + j]
+        vy0 = B[Y_VY + j]
+        vz0 = B[Y_VZ + j]
+        vx1 = B[Y_VX + j + 1]
+        vy1 = B[Y_VY + j + 1]
+        vz1 = B[Y_VZ + j + 1]
+        ldot = tx * (vx1 - vx0) + ty * (vy1 - vy0) + tz * (vz1 - vz0)
+        ten = ea * eps + cl * ldot
+        ten = ten if (eps > 0.0) & (ten > 0.0) else 0.0
+        ux = 0.5 * (vx0 + vx1) - cx
+        uy = 0.5 * (vy0 + vy1) - cy
+        uz = 0.5 * (vz0 + vz1) - cz
+        vt = ux * tx + uy * ty + uz * tz
+        px = ux - vt * tx
+        py = uy - vt * ty
+        pz = uz - vt * tz
+        B[W_TEN + j] = ten
+        B[W_EPS + j] = eps
+        B[W_TX + j] = tx
+        B[W_TY + j] = ty
+        B[W_TZ + j] = tz
+        B[W_VT + j] = vt
+        B[W_VN + j] = math.sqrt(px * px + py * py + pz * pz)
+        B[W_L + j] = L
+
+
+@njit
+def _laws_soa(nseg, B, prm):
+    """Per segment, the steady solver's laws (steady/forces.py) on the stretched length, halved
+    (half to each end node): c_t = f_t L / 2 (N, along tau), c_n = f_n L / (2 V_n) and
+    c_s = f_s L / (2 V_n) (N s/m, times -V_perp and V x tau), Eqs. (22)-(28)."""
+    d = prm[I_D]
+    rho = prm[I_RHO]
+    mu = prm[I_MU]
+    cdlaw = int(prm[I_CDLAW])
+    cd = prm[I_CD]
+    ctlaw = int(prm[I_CTLAW])
+    ct = prm[I_CT]
+    ks = prm[I_KS]
+    lay = prm[I_LAY]
+    for j in range(nseg):
+        vt = B[W_VT + j]
+        vn = B[W_VN + j]
+        hl = 0.5 * B[W_L + j]
+        B[W_CT + j] = tangential_drag(vt, vn, d, rho, mu, ctlaw, ct) * hl
+        cn = 0.0
+        cs = 0.0
+        if vn > 0.0:
+            ivn = hl / vn
+            cn = normal_drag(vn, d, rho, mu, cdlaw, cd) * ivn
+            cs = side_force(vn, vt, d, rho, mu, ks, lay) * ivn
+        B[W_CN + j] = cn
+        B[W_CS + j] = cs
+
+
+@njit(error_model="numpy")
+def _drag_soa(nseg, B, prm):
+    """H = c_t tau - c_n V_perp + c_s (V x tau) - (w L0 / 2) e_y per segment (N), into the W_H
+    rows (the same as _segments_soa's for constant coefficients, up to round-off)."""
+    hw = 0.5 * prm[I_WSEG]
+    cx = prm[I_CURX]
+    cy = prm[I_CURY]
+    cz = prm[I_CURZ]
+    for j in range(nseg):
+        tx = B[W_TX + j]
+        ty = B[W_TY + j]
+        tz = B[W_TZ + j]
+        ux = 0.5 * (B[Y_VX + j] + B[Y_VX + j + 1]) - cx
+        uy = 0.5 * (B[Y_VY + j] + B[Y_VY + j + 1]) - cy
+        uz = 0.5 * (B[Y_VZ + j] + B[Y_VZ + j + 1]) - cz
+        vt = B[W_VT + j]
+        px = ux - vt * tx
+        py = uy - vt * ty
+        pz = uz - vt * tz
+        c_t = B[W_CT + j]
+        c_n = B[W_CN + j]
+        c_s = B[W_CS + j]
+        B[W_HX + j] = c_t * tx - c_n * px + c_s * (uy * tz - uz * ty)
+        B[W_HY + j] = c_t * ty - c_n * py + c_s * (uz * tx - ux * tz) - hw
+        B[W_HZ + j] = c_t * tz - c_n * pz + c_s * (ux * ty - uy * tx)
+
+
+@njit
+def _seg_soa(nseg, B, prm, general):
+    """The segment pass of the SoA right-hand side: general None (simple_laws) one vectorized
+    loop, else (any array) geometry, laws, drag.  The test is on the argument's type, so numba
+    prunes the other branch and a run compiles only the pass it uses."""
+    if general is None:
+        _segments_soa(nseg, B, prm)
+    else:
+        _geometry_soa(nseg, B, prm)
+        _laws_soa(nseg, B, prm)
+        _drag_soa(nseg, B, prm)
 
 
 @njit(error_model="numpy")
@@ -603,9 +725,10 @@ def _finish(nseg, B, h6):
 
 @njit
 def _run_block_soa(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
-                   out_r, out_v, out_ten, out_step):
-    """run_block for simple_laws and at most MAX_SOA_SEGMENTS segments: the same steps and
-    stage order on the SoA block."""
+                   out_r, out_v, out_ten, out_step, general):
+    """run_block on the SoA block (at most MAX_SOA_SEGMENTS segments): the same steps and
+    stage order as _run_block_general.  general: None for simple_laws, else any array (see
+    _seg_soa)."""
     n = r.shape[0]
     nseg = n - 1
     B = np.zeros(N_ROWS * S)
@@ -643,7 +766,7 @@ def _run_block_soa(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table,
             _put_vehicle_soa(nseg, vst, B, True)
         vehicle_state(pieces, table, y0, th, vsh)  # stages 2 and 3 share t + dt/2
         vehicle_state(pieces, table, y0, t1, vs1)  # stage 4 and the step's end share t + dt
-        _segments_soa(nseg, B, prm)
+        _seg_soa(nseg, B, prm, general)
         if _strain_above(nseg, B, lim):
             code = BLOWUP_STRETCH
             break
@@ -651,16 +774,16 @@ def _run_block_soa(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table,
         _stage1(nseg, B, h2)
         # stage 2
         _put_vehicle_soa(nseg, vsh, B, False)
-        _segments_soa(nseg, B, prm)
+        _seg_soa(nseg, B, prm, general)
         _nodes_soa(nseg, B, prm)
         _stage23(nseg, B, h2)
         # stage 3
-        _segments_soa(nseg, B, prm)
+        _seg_soa(nseg, B, prm, general)
         _nodes_soa(nseg, B, prm)
         _stage23(nseg, B, h)
         # stage 4
         _put_vehicle_soa(nseg, vs1, B, False)
-        _segments_soa(nseg, B, prm)
+        _seg_soa(nseg, B, prm, general)
         _nodes_soa(nseg, B, prm)
         if not _finish(nseg, B, h6):
             code = BLOWUP_NAN
@@ -669,7 +792,7 @@ def _run_block_soa(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table,
         done += 1
         if (step + 1) % k_out == 0:
             if nsamp < out_r.shape[0]:
-                _segments_soa(nseg, B, prm)
+                _seg_soa(nseg, B, prm, general)
                 for i in range(n):
                     out_r[nsamp, i, 0] = B[X_RX + i]
                     out_r[nsamp, i, 1] = B[X_RY + i]
@@ -724,14 +847,15 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
     (code 1) or a segment strain above prm[I_STRETCH] (code 2); the state is then the last good
     one.  Returns (code, steps done, samples written).
 
-    Constant-coefficient laws (simple_laws) take a vectorized structure-of-arrays path: the
-    same steps and stages, results equal to the general path's up to round-off.  The choice
-    is made here, in Python (one call per block), so that a run compiles only the path it
-    uses (numba compiles every branch of a jitted function: both paths cost ~3 s each on a
-    fresh cache)."""
-    if _simple_laws_py(prm) and r.shape[0] - 1 <= MAX_SOA_SEGMENTS:
+    Up to MAX_SOA_SEGMENTS segments the steps run on a structure-of-arrays block whose passes
+    LLVM vectorizes (_run_block_soa; for constant-coefficient laws, simple_laws, the whole
+    right-hand side, else all but the force laws themselves); beyond, on the (N+1, 3) arrays
+    (_run_block_general).  Same steps and stages: results equal up to round-off.  The choice
+    is made here, in Python, so that a run compiles only the path it uses."""
+    if r.shape[0] - 1 <= MAX_SOA_SEGMENTS:
         return _run_block_soa(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table,
-                              y0, out_r, out_v, out_ten, out_step)
+                              y0, out_r, out_v, out_ten, out_step,
+                              None if _simple_laws_py(prm) else prm)
     return _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table,
                               y0, out_r, out_v, out_ten, out_step)
 
@@ -845,9 +969,10 @@ def rhs_loop(r, v, prm, acc, ten, reps):
 
 
 @njit
-def soa_rhs_loop(r, v, prm, reps):
-    """reps evaluations of run_block's structure-of-arrays right-hand side (simple_laws only)
-    on the state (r, v) (for the benchmark's ns per node per RHS)."""
+def soa_rhs_loop(r, v, prm, reps, general):
+    """reps evaluations of run_block's structure-of-arrays right-hand side on the state (r, v)
+    (for the benchmark's ns per node per RHS; at most MAX_SOA_SEGMENTS segments; general:
+    None for simple_laws, else prm, as run_block passes it)."""
     n = r.shape[0]
     nseg = n - 1
     B = np.zeros(N_ROWS * S)
@@ -858,9 +983,10 @@ def soa_rhs_loop(r, v, prm, reps):
         B[Y_VX + i] = v[i, 0]
         B[Y_VY + i] = v[i, 1]
         B[Y_VZ + i] = v[i, 2]
+    simple = simple_laws(prm)
     s = 0.0
     for _ in range(reps):
-        _segments_soa(nseg, B, prm)
+        _seg_soa(nseg, B, prm, general)
         _nodes_soa(nseg, B, prm)
         s += B[A_X]
     return s

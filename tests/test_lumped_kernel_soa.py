@@ -1,10 +1,12 @@
-"""The constant-coefficient fast paths of lumped/kernel.py against its general path.
+"""The fast paths of lumped/kernel.py against its general (AoS, per-segment) path.
 
-For constant-coefficient drag (no Reynolds number, no side force) the kernel takes a shorter
-right-hand side (_rhs_simple: closed-form inverse of the node mass matrices) and run_block a
-vectorized structure-of-arrays loop (_run_block_soa).  Same physics, same steps: they must
-agree with the general path (_rhs_general, _run_block_general) to round-off, and with each
-other bit for bit (same operations in the same order, no fastmath)."""
+For constant-coefficient drag (no Reynolds number, no side force) rhs takes a shorter
+right-hand side (_rhs_simple: closed-form inverse of the node mass matrices); run_block runs
+on a vectorized structure-of-arrays block (_run_block_soa) for every law (the paper's laws and
+the side force through steady/forces.py per segment).  Same physics, same steps: they must
+agree with the general path (_rhs_general, _run_block_general) to round-off, and the
+constant-coefficient ones with each other bit for bit (same operations in the same order, no
+fastmath)."""
 
 import math
 
@@ -98,10 +100,17 @@ def test_simple_rhs_matches_general(n):
     assert np.array_equal(a3, a2) and np.array_equal(t3, t2)
 
 
+LAWS = {"constant": {},
+        # the paper's Re-dependent laws (Eqs. 23-27) and a stranded cable's side force (Eq. 28)
+        "paper+side": dict(normal_drag="paper", tangential_drag="paper", ks=1.0, lay="left")}
+
+
+@pytest.mark.parametrize("laws", sorted(LAWS))
 @pytest.mark.parametrize("n", [1, 2, 7, 20, 45])
-def test_soa_block_matches_general(n):
-    sim = _sim(n)
+def test_soa_block_matches_general(n, laws):
+    sim = _sim(n, _system(**LAWS[laws]))
     prm = _prm(sim)
+    assert K.simple_laws(prm) == K._simple_laws_py(prm) == (laws == "constant")
     r, v = _moving_state(sim, prm)
     nst, k_out = 600, 50
     g, og, rg, vg = _block(K._run_block_general, sim, prm, nst, sim.dt, k_out, r.copy(),
@@ -119,15 +128,20 @@ def test_soa_block_matches_general(n):
     assert np.abs(og[0][:ns] - os_[0][:ns]).max() < 1e-10 * 100.0
     # the vehicle node is on the path in both
     assert np.array_equal(rg[-1], rs[-1]) and np.array_equal(vg[-1], vs[-1])
-    # sampled tensions are the public kernel's on the sampled state, bit for bit
+    # sampled tensions are the public kernel's on the sampled state: bit for bit with
+    # constant coefficients (same operations); else c_int ldot / L0 associated differently
     ten = np.zeros(n)
     K.tensions(os_[0][ns - 1], os_[1][ns - 1], prm, ten)
-    assert np.array_equal(ten, os_[2][ns - 1])
+    if laws == "constant":
+        assert np.array_equal(ten, os_[2][ns - 1])
+    else:
+        assert np.allclose(ten, os_[2][ns - 1], rtol=1e-13, atol=0.0)
 
 
-def test_soa_block_restart_is_exact():
+@pytest.mark.parametrize("laws", sorted(LAWS))
+def test_soa_block_restart_is_exact(laws):
     """Two blocks give the same bits as one (the SoA copy in and out is exact)."""
-    sim = _sim(20)
+    sim = _sim(20, _system(**LAWS[laws]))
     prm = sim.disc.prm
     one, o1, r1, v1 = _block(K.run_block, sim, prm, 300, sim.dt, 7)
     a, _, ra, va = _block(K.run_block, sim, prm, 130, sim.dt, 7)
@@ -138,11 +152,12 @@ def test_soa_block_restart_is_exact():
     assert np.array_equal(o1[0][one[2] - b[2]:one[2]], o2[0][:b[2]])
 
 
+@pytest.mark.parametrize("laws", sorted(LAWS))
 @pytest.mark.parametrize("factor,code", [(1.6, K.BLOWUP_STRETCH), (1.6, K.BLOWUP_NAN)])
-def test_soa_blowups_match_general(factor, code):
+def test_soa_blowups_match_general(factor, code, laws):
     """Above the RK4 limit both paths stop at the same step with the same code and keep the
     same last good state (to round-off)."""
-    sim = _sim(20)
+    sim = _sim(20, _system(**LAWS[laws]))
     prm = sim.disc.prm.copy()
     # stretch limit: a strain above 1 % (ends as a stretch blow-up); or none (ends as NaN/inf)
     prm[K.I_STRETCH] = 0.01 if code == K.BLOWUP_STRETCH else math.inf
@@ -154,3 +169,16 @@ def test_soa_blowups_match_general(factor, code):
     assert np.all(np.isfinite(rs)) and np.all(np.isfinite(vs))
     scale = np.abs(rg).max()
     assert np.abs(rg - rs).max() <= 1e-6 * scale  # an unstable run: round-off grows fast
+
+
+def test_large_n_takes_the_general_path():
+    """Beyond K.MAX_SOA_SEGMENTS run_block falls back to the (N+1, 3) loop, bit for bit."""
+    n = K.MAX_SOA_SEGMENTS + 1
+    sim = _sim(n)
+    prm = sim.disc.prm
+    dt = 0.5 * 2.79 / sim.disc.omega_axial
+    g, og, rg, vg = _block(K._run_block_general, sim, prm, 4, dt, 2)
+    s, os_, rs, vs = _block(K.run_block, sim, prm, 4, dt, 2)
+    assert g == s == (K.OK, 4, 2)
+    assert np.array_equal(rg, rs) and np.array_equal(vg, vs)
+    assert np.array_equal(og[2], os_[2])
