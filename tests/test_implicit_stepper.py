@@ -47,3 +47,35 @@ def test_matches_rk4_sample_stream(entry):
     assert np.abs(r1 - r2).max() < 1e-4 * s.cable.length
     # many RK4 steps per implicit step: the point of the stepper
     assert ist[I.S_STEPS] < ri[1] / 50
+
+
+@pytest.fixture(scope="module")
+def entry600(entry):
+    s, sim = entry
+    return _run(K.run_block, sim, 600.0)
+
+
+@pytest.mark.parametrize("tol", [1e-3, 1e-4, 1e-6])
+def test_robust_at_user_tolerances(entry, entry600, tol):
+    """The default turn entry (fig5, N = 20) over 600 s, at step tolerances users pick.
+    Regressions guarded: at tol 1e-4 the step used to collapse to ~0.03 s with the body 3 % of
+    the length off (Newton's position test left the stiff axial modes unconverged), and
+    Newton failed about twice per step (a frozen axial Jacobian).  Measured: body within
+    3.3e-4 / 4.1e-4 / 2.8e-5 of the length of RK4 over every sample, tensions within
+    0.44 / 0.77 / 0.04 % of the peak, 40 / 42 / 98 steps (RK4: 61560), 9 / 8 / 0 Newton
+    retries.  Asserted with ~2-3x room: body < 1e-3 L (1e-4 L at 1e-6), tension < 2 % of the
+    peak (interpolated linearly between step ends), fewer than 1 step per 300 RK4 steps,
+    Newton retries below half the steps."""
+    s, sim = entry
+    rk, ok, _, _ = entry600
+    ist = I.new_state(s.cable.length, tol=tol, n_nodes=sim.n)
+    ri, oi, _, _ = _run(I.run_block, sim, 600.0, ist)
+    assert ri[0] == K.OK and ri[1] == rk[1] and ri[2] == rk[2]
+    ns = rk[2]
+    L = s.cable.length
+    body = np.abs(oi[0][:ns, 0] - ok[0][:ns, 0]).max() / L
+    assert body < (1e-4 if tol < 1e-5 else 1e-3)
+    ten = (np.abs(oi[2][:ns] - ok[2][:ns]).max(axis=1) / ok[2][:ns].max(axis=1)).max()
+    assert ten < 0.02
+    assert ist[I.S_STEPS] < rk[1] / 300
+    assert ist[I.S_NFAIL] < 0.5 * ist[I.S_STEPS]
