@@ -20,8 +20,13 @@ across blocks, 3x3 inverses by partial-pivoting Gauss-Jordan), O(N).  The Newton
 stiffness, for which block elimination without pivoting is stable.
 
 Stepper: TR-BDF2 (Bank et al. 1985; Hosea & Shampine 1996), an L-stable, stiffly accurate
-second-order ESDIRK with gamma = 2 - sqrt(2) and the same Newton matrix in both implicit stages;
-see ``run_trbdf2``.
+second-order ESDIRK with gamma = 2 - sqrt(2) and the same Newton matrix form in both implicit
+stages; see ``run_block``.  What makes Newton converge at long steps on a stiff cable (each
+measured on the paper's Fig. 5 turn entry, N = 100, 600 s: 2168 Newton failures in 1111 steps
+before, 4 in 179 after): (1) the axial Jacobian follows the segments' current directions
+(_stage, _refresh); (2) predictors keep the step-start segment lengths
+(_project_predictor); (3) the axial Newton correction is judged in tension, not in position;
+(4) the last step's derivative, not rhs, starts the next block (ist).
 """
 
 from __future__ import annotations
@@ -721,8 +726,10 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
     """TR-BDF2 with error control: advance (r, v) in place from t = t_origin + step0 dt to
     t_origin + (step0 + nsteps) dt (SI), with the same arguments and results as
     kernel.run_block (samples at the global steps that are multiples of k_out, by cubic
-    Hermite interpolation of positions and velocities between internal steps, tensions from
-    the rhs at the sample state) plus ist, the stepper's carried state (new_state).
+    Hermite interpolation of positions and velocities between internal steps, tensions
+    linearly between the step ends' own tensions: interpolated positions would carry strain
+    errors of the interpolation times EA / L0) plus ist, the stepper's carried state
+    (new_state; with n_nodes it also carries the last step's derivative to the next block).
 
     One step of size h (Hosea & Shampine 1996, gamma = 2 - sqrt 2, d = gamma / 2,
     w = sqrt 2 / 4): trapezoid to t + gamma h, BDF2 to t + h; each implicit stage
@@ -731,10 +738,14 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
     Local error: e = h (E1 K1 + E2 K2 + E3 K3) filtered by (I - d h J)^-1 (the same
     factorization), measured in RMS over the free nodes as |e_r| and h |e_v| against
     tol * length; accepted if <= 1, h <- h min(4, max(0.2, 0.9 err^-1/3)).
-    Jacobians (acc_jacobians) are kept from step to step and refreshed only when Newton is
-    slow or fails (then the step is retried; a second failure cuts h by 4): this is how a
-    segment going slack or taut (the kink in the tension law) is passed without losing
-    convergence.  Returns (code, dt-steps done, samples written) as kernel.run_block."""
+    Newton matrix: the analytic axial blocks are re-assembled at every stage's predictor and
+    again when Newton slows (_stage); the soft blocks (colored differences) are kept from
+    step to step and refreshed when Newton is slow or fails (then the step is retried; a
+    second failure halves h and caps it at 0.7 h, the cap relaxing by 5 % per accepted step
+    and carried in ist): this is how a segment going slack or taut (the kink in the tension
+    law) is passed without losing convergence.  Newton stops on the position correction
+    (NEWTON_TOL of tol * length) AND the axial one in tension (TEN_TOL of the largest
+    tension).  Returns (code, dt-steps done, samples written) as kernel.run_block."""
     n = r.shape[0]
     nseg = n - 1
     psoft = soft_params(prm)
@@ -842,9 +853,8 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
                 vb[i, c] = v[i, c] + dh * acc0[i, c]
                 if have_prev:
                     # predictor: the previous step's cubic Hermite (v, acc at both of its
-                    # ends) extrapolated to t + gamma h -- an explicit Euler predictor is
-                    # metres off at the long steps a settled turn allows, and Newton on the
-                    # quadratic drag then diverges
+                    # ends) extrapolated to t + gamma h (third order; explicit Euler on the
+                    # first step of a block), then put back on the segment lengths
                     v2[i, c] = _hermite(th2, hp, vp, accp, v, acc0, i, c)
                 else:
                     v2[i, c] = v[i, c] + GAMMA * hs * acc0[i, c]
