@@ -25,8 +25,13 @@ Eq. 43).  The body node adds its wet weight ``w_B`` (Eq. 44) along ``-y``, its d
 ``D(|V_B|)`` opposing ``V_B = v_0 - current`` (Eq. 42) and a depressor's lift
 ``(1/2) rho C_L A |V_B|^2`` along ``-y``.  A vacuum (rho = 0) has no fluid forces.
 
-One pass over the segments: after segment ``j`` node ``j`` has all its loads, so its 3x3 system
-is solved there; nothing is allocated in the right-hand side.
+``rhs`` makes one pass over the segments: after segment ``j`` node ``j`` has all its loads, so its
+3x3 system is solved there; nothing is allocated in the right-hand side.  With constant
+coefficients (``simple_laws``) it needs no Reynolds number and inverts the node mass matrices
+in closed form (``_rhs_simple``).  ``run_block`` keeps its state in a structure-of-arrays block
+and evaluates the same right-hand side in passes LLVM vectorizes (``_run_block_soa``, see the
+section comment there); results equal ``rhs``'s up to round-off (bit for bit with constant
+coefficients).
 """
 
 from __future__ import annotations
