@@ -84,7 +84,7 @@ def _with(prefix: Path, suffix: str) -> Path:
 
 
 def open_sinks(out_dir_or_prefix: str | os.PathLike, *, mcap: bool = True, rrd: bool = True,
-               flush_interval_s: float = 2.0, scene_interval_s: float = 0.5,
+               flush_interval_s: float = 2.0, scene_interval_s: float = 10.0,
                tension_scale: float | None = None, name: str = "run") -> list:
     """The sinks for one ``towline simulate`` run: an MCAP file and a Rerun recording at
     ``<prefix>.mcap`` / ``<prefix>.rrd`` (see :func:`check_writable` for the prefix).

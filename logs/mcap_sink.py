@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import struct
 import threading
 from pathlib import Path
 
@@ -39,6 +40,63 @@ def ns_of(t: np.ndarray) -> np.ndarray:
     return np.maximum(np.rint(np.asarray(t, dtype=float) * 1e9), 0).astype(np.int64)
 
 
+_MSG_HEAD = struct.Struct("<BQHIQQ")  # MCAP Message record: opcode, length, channel, seq, times
+
+
+def add_messages(w: Writer, chans: list[int], times: list[int], datas: list[bytes]) -> int:
+    """``w.add_message(c, t, d, t)`` for many messages at once (log time = publish time).
+
+    mcap 1.6's add_message costs ~10 us a message in Python (a record object, struct packs,
+    index and statistics updates); this writes the same Message records into the open chunk in
+    one go and does the same bookkeeping.  Falls back to add_message when the Writer's
+    internals are not the ones this was written against.  Returns the payload bytes."""
+    cb = getattr(w, "_Writer__chunk_builder", None)
+    st = getattr(w, "_Writer__statistics", None)
+    rb = getattr(cb, "record_writer", None)
+    buf = getattr(rb, "_buffer", None)
+    if cb is None or st is None or buf is None or not hasattr(cb, "message_indices") \
+            or not hasattr(w, "_Writer__maybe_finalize_chunk"):
+        for c, t, d in zip(chans, times, datas):
+            w.add_message(c, t, d, t)
+        return sum(map(len, datas))
+    if not chans:
+        return 0
+    from mcap.records import MessageIndex
+
+    pack = _MSG_HEAD.pack
+    off = rb.count
+    parts = []
+    idx = cb.message_indices
+    total = 0
+    for c, t, d in zip(chans, times, datas):
+        ln = len(d)
+        parts.append(pack(5, 22 + ln, c, 0, t, t))
+        parts.append(d)
+        mi = idx.get(c)
+        if mi is None:
+            mi = idx[c] = MessageIndex(channel_id=c, records=[])
+        mi.records.append((t, off))
+        off += 31 + ln
+        total += ln
+    buf.write(b"".join(parts))
+    t0, t1 = min(times), max(times)
+    m = len(chans)
+    if cb.num_messages == 0:
+        cb.message_start_time = t0
+    else:
+        cb.message_start_time = min(cb.message_start_time, t0)
+    cb.message_end_time = max(cb.message_end_time, t1)
+    cb.num_messages += m
+    st.message_start_time = t0 if st.message_count == 0 else min(st.message_start_time, t0)
+    st.message_end_time = max(st.message_end_time, t1)
+    cmc = st.channel_message_counts
+    for c in set(chans):
+        cmc[c] += chans.count(c)
+    st.message_count += m
+    w._Writer__maybe_finalize_chunk()
+    return total
+
+
 def _jsonable(x):
     if isinstance(x, np.ndarray):
         return x.tolist()
@@ -55,7 +113,7 @@ class McapSink:
     """Writes one run to ``path`` (.mcap).  See the README section 'Logs' for the channels."""
 
     def __init__(self, path: str | os.PathLike, *, flush_interval_s: float = 2.0,
-                 scene_interval_s: float = 0.5, tension_scale: float | None = None,
+                 scene_interval_s: float = 10.0, tension_scale: float | None = None,
                  chunk_bytes: int = 4 * 1024 * 1024, compression: str = "zstd"):
         self.path = Path(path)
         self.flush_interval_s = float(flush_interval_s)
@@ -132,37 +190,50 @@ class McapSink:
         k = len(block)
         if k == 0 or self._writer is None or self._closed:
             return
-        # Encode everything first (interruptible: nothing touched yet).
+        # Encode everything first (interruptible: nothing touched yet), whole block at once.
         ns = ns_of(block.t)
         node_t = S.node_tension(block.tension)
         if self.tension_scale is None:
             self.tension_scale = S.nice_scale(1.25 * float(np.nanmax(block.tension)))
         rgba = S.tension_rgba(node_t, self.tension_scale)
-        clouds = S.point_clouds(ns, block.r, node_t, rgba, WORLD)
-        msgs: list[tuple[int, int, bytes]] = []
+        ts = S.timestamp_fields(ns)
+        per_sample = [
+            (self._ch_state, S.cable_states(block)),
+            (self._ch_series, S.series_jsons(block, ns)),
+            (self._ch_vehicle, S.vehicle_jsons(block, ns)),
+            (self._ch_points, S.point_clouds_block(ts, block.r, node_t, rgba, WORLD)),
+        ]
+        vb = block.v[:, 0]
+        moving = vb[:, 0] ** 2 + vb[:, 2] ** 2 > 1e-12
+        hb = np.where(moving, np.arctan2(-vb[:, 2], vb[:, 0]), block.vehicle_heading)
+        tf_v = S.frame_transforms_block(ts, WORLD, VEHICLE, block.vehicle_pos,
+                                        S.heading_quats(block.vehicle_heading))
+        tf_b = S.frame_transforms_block(ts, WORLD, BODY, block.r[:, 0], S.heading_quats(hb))
+        # the cable line (JSON, costly) only every scene_interval_s of simulated time
         last_scene = self._last_scene_t
+        scenes: dict[int, bytes] = {}
+        tl = block.t.tolist()
         for i in range(k):
-            n = int(ns[i])
-            msgs.append((self._ch_state, n, S.cable_state(block, i)))
-            msgs.append((self._ch_series, n, S.series_json(block, i, n)))
-            msgs.append((self._ch_vehicle, n, S.vehicle_json(block, i, n)))
-            msgs.append((self._ch_points, n, clouds[i]))
-            if block.t[i] - last_scene >= self.scene_interval_s - 1e-9:
-                msgs.append((self._ch_line, n, S.scene_update_json(n, block.r[i], rgba[i], WORLD)))
-                last_scene = float(block.t[i])
-            msgs.append((self._ch_tf, n, S.frame_transform(
-                n, WORLD, VEHICLE, block.vehicle_pos[i],
-                S.heading_quat(float(block.vehicle_heading[i])))))
-            vb = block.v[i, 0]
-            hb = (math.atan2(-vb[2], vb[0]) if vb[0] ** 2 + vb[2] ** 2 > 1e-12
-                  else float(block.vehicle_heading[i]))
-            msgs.append((self._ch_tf, n, S.frame_transform(n, WORLD, BODY, block.r[i, 0],
-                                                           S.heading_quat(hb))))
+            if tl[i] - last_scene >= self.scene_interval_s - 1e-9:
+                scenes[i] = S.scene_update_json_fast(int(ns[i]), block.r[i], rgba[i], WORLD)
+                last_scene = tl[i]
+        chans, times, datas = [], [], []
+        cols = [d for _, d in per_sample]
+        ids = [c for c, _ in per_sample]
+        nl = ns.tolist()
+        for i in range(k):
+            n = nl[i]
+            for c, d in zip(ids, cols):
+                chans.append(c)
+                datas.append(d[i])
+            if i in scenes:
+                chans.append(self._ch_line)
+                datas.append(scenes[i])
+            chans += (self._ch_tf, self._ch_tf)
+            datas += (tf_v[i], tf_b[i])
+            times += [n] * (len(chans) - len(times))
         with defer_sigint(), self._lock:
-            w = self._writer
-            for ch, n, data in msgs:
-                w.add_message(ch, n, data, n)
-                self.bytes_written += len(data)
+            self.bytes_written += add_messages(self._writer, chans, times, datas)
             self._last_scene_t = last_scene
             self._t_last = float(block.t[-1])
             self.n_written += k

@@ -356,3 +356,167 @@ def nice_scale(x: float) -> float:
         if m * p >= x:
             return m * p
     return 10.0 * p
+
+
+# ---------------------------------------------------------------------------- block encoders
+# The same messages as the per-sample encoders above (byte for byte; tests check it), built for
+# a whole SampleBlock at once: fixed-layout parts of k messages are filled into one (k, L) uint8
+# array with numpy, so the Python work per sample is a few slices and concatenations.
+
+_U1 = np.uint8
+
+
+def _rows(k: int, parts: list) -> bytes:
+    """k fixed-length rows, concatenated: ``parts`` are constant bytes (the same in every row)
+    or (k, m) float arrays (written as little-endian float64, bit for bit).  Returns the k*L
+    bytes; row i is [i*L, (i+1)*L)."""
+    cols = []
+    for p in parts:
+        if isinstance(p, bytes | bytearray):
+            cols.append(np.broadcast_to(np.frombuffer(p, dtype=_U1), (k, len(p))))
+        else:
+            a = np.ascontiguousarray(np.asarray(p, dtype="<f8").reshape(k, -1))
+            cols.append(a.view(_U1))
+    return np.concatenate(cols, axis=1).tobytes() if cols else b""
+
+
+def _split(raw: bytes, k: int) -> list[bytes]:
+    if k == 0:
+        return []
+    m = len(raw) // k
+    return [raw[i * m:(i + 1) * m] for i in range(k)]
+
+
+_VARINT_CACHE: dict[int, bytes] = {}
+
+
+def _varint_c(n: int) -> bytes:
+    b = _VARINT_CACHE.get(n)
+    if b is None:
+        b = _pb.varint(n)
+        if len(_VARINT_CACHE) < 100_000:
+            _VARINT_CACHE[n] = b
+    return b
+
+
+def timestamp_fields(t_ns: np.ndarray) -> list[bytes]:
+    """Field 1 (google.protobuf.Timestamp) of PointCloud/FrameTransform, per sample."""
+    out = []
+    for n in t_ns.tolist():
+        sec, nsec = divmod(n, 1_000_000_000)
+        body = b"\x08" + _varint_c(sec) + b"\x10" + _pb.varint(nsec)
+        out.append(b"\x0a" + _varint_c(len(body)) + body)
+    return out
+
+
+def point_clouds_block(ts: list[bytes], r: np.ndarray, node_t: np.ndarray, rgba: np.ndarray,
+                       frame_id: str = "world") -> list[bytes]:
+    """:func:`point_clouds` with the timestamp fields already encoded (``ts``)."""
+    k, n, _ = r.shape
+    pts = np.empty((k, n), dtype=_POINT_DTYPE)
+    pts["x"], pts["y"], pts["z"] = r[..., 0], r[..., 1], r[..., 2]
+    pts["tension"] = node_t
+    pts["rgba"] = rgba
+    per = n * POINT_STRIDE
+    head = (_pb.f_str(2, frame_id) + _pb.f_len(3, _IDENTITY_POSE)
+            + _pb.f_fixed32(4, POINT_STRIDE) + _POINT_FIELDS + _pb.key(6, 2) + _pb.varint(per))
+    raw = _split(pts.tobytes(), k)
+    return [a + head + b for a, b in zip(ts, raw)]
+
+
+def frame_transforms_block(ts: list[bytes], parent: str, child: str, trans: np.ndarray,
+                           quat: np.ndarray) -> list[bytes]:
+    """:func:`frame_transform` for k samples: trans (k, 3) m, quat (k, 4) (x, y, z, w)."""
+    k = len(ts)
+    head = _pb.f_str(2, parent) + _pb.f_str(3, child)
+    tr, q = np.asarray(trans, float), np.asarray(quat, float)
+    tail = _split(_rows(k, [
+        b"\x22\x1b\x09", tr[:, 0], b"\x11", tr[:, 1], b"\x19", tr[:, 2],
+        b"\x2a\x24\x09", q[:, 0], b"\x11", q[:, 1], b"\x19", q[:, 2], b"\x21", q[:, 3]]), k)
+    return [a + head + b for a, b in zip(ts, tail)]
+
+
+def heading_quats(h: np.ndarray) -> np.ndarray:
+    """:func:`heading_quat` for an array of headings (rad): (k, 4) (x, y, z, w)."""
+    h = np.asarray(h, float)
+    q = np.zeros((len(h), 4))
+    q[:, 1] = np.sin(0.5 * h)
+    q[:, 3] = np.cos(0.5 * h)
+    return q
+
+
+def cable_states(block) -> list[bytes]:
+    """:func:`cable_state` for every sample of a block (bit-exact float64)."""
+    k, n = block.r.shape[0], block.r.shape[1]
+    p = _pb
+
+    def lenkey(num: int, nbytes: int) -> bytes:
+        return p.key(num, 2) + p.varint(nbytes)
+
+    raw = _rows(k, [
+        b"\x09", block.t, p.f_varint(2, n),
+        lenkey(3, 24 * n), block.r, lenkey(4, 24 * n), block.v,
+        lenkey(5, 8 * (n - 1)), block.tension,
+        lenkey(6, 24), block.vehicle_pos, lenkey(7, 24), block.vehicle_vel,
+        b"\x41", block.vehicle_heading, b"\x49", block.body_radius, b"\x51", block.body_depth,
+        b"\x59", block.top_tension, b"\x61", block.lag_angle, b"\x69", block.convergence,
+    ])
+    legs = [b"\x70" + _varint_c(int(x)) for x in np.asarray(block.leg).tolist()]
+    return [a + b for a, b in zip(_split(raw, k), legs)]
+
+
+def _jnum(x: float) -> str:
+    return repr(x) if math.isfinite(x) else "null"
+
+
+_SERIES_TPL = ('{"timestamp":{"sec":%d,"nsec":%d},"t_s":%s,"body_radius_m":%s,'
+               '"body_depth_m":%s,"top_tension_N":%s,"lag_angle_rad":%s,"lag_angle_deg":%s,'
+               '"convergence":%s,"leg":%d}')
+_VEHICLE_TPL = ('{"timestamp":{"sec":%d,"nsec":%d},"x_m":%s,"y_m":%s,"z_m":%s,"vx_m_s":%s,'
+                '"vy_m_s":%s,"vz_m_s":%s,"heading_rad":%s,"heading_deg":%s}')
+
+
+def series_jsons(block, t_ns: np.ndarray) -> list[bytes]:
+    """:func:`series_json` for every sample of a block (the same bytes)."""
+    lag = np.asarray(block.lag_angle, float)
+    cols = np.stack([block.t, block.body_radius, block.body_depth, block.top_tension, lag,
+                     np.degrees(lag), block.convergence], axis=1).tolist()
+    out = []
+    for n, row, leg in zip(t_ns.tolist(), cols, np.asarray(block.leg).tolist()):
+        sec, nsec = divmod(n, 1_000_000_000)
+        out.append((_SERIES_TPL % (sec, nsec, repr(row[0]), *map(_jnum, row[1:]), leg)).encode())
+    return out
+
+
+def vehicle_jsons(block, t_ns: np.ndarray) -> list[bytes]:
+    """:func:`vehicle_json` for every sample of a block (the same bytes)."""
+    h = np.asarray(block.vehicle_heading, float)
+    cols = np.concatenate([block.vehicle_pos, block.vehicle_vel, h[:, None],
+                           np.degrees(h)[:, None]], axis=1).tolist()
+    out = []
+    for n, row in zip(t_ns.tolist(), cols):
+        sec, nsec = divmod(n, 1_000_000_000)
+        out.append((_VEHICLE_TPL % (sec, nsec, *map(_jnum, row))).encode())
+    return out
+
+
+_COLOUR_STR = [repr(round(c / 255, 4)) for c in range(256)]
+
+
+def scene_update_json_fast(ns: int, r: np.ndarray, rgba: np.ndarray, frame_id: str = "world",
+                           thickness_px: float = 3.0) -> bytes:
+    """:func:`scene_update_json` built from string templates (the same JSON value; ~20x
+    faster than per-vertex dicts)."""
+    n = r.shape[0]
+    pts = ",".join(['{"x":%r,"y":%r,"z":%r}'] * n) % tuple(np.asarray(r, float).ravel().tolist())
+    cs = _COLOUR_STR
+    cols = ",".join(['{"r":%s,"g":%s,"b":%s,"a":1.0}' % (cs[a], cs[b], cs[c])
+                     for a, b, c in np.asarray(rgba)[:, :3].tolist()])
+    sec, nsec = divmod(int(ns), 1_000_000_000)
+    return ('{"deletions":[],"entities":[{"timestamp":{"sec":%d,"nsec":%d},"frame_id":%s,'
+            '"id":"cable","lifetime":{"sec":0,"nsec":0},"frame_locked":false,"metadata":[],'
+            '"arrows":[],"cubes":[],"spheres":[],"cylinders":[],"triangles":[],"texts":[],'
+            '"models":[],"lines":[{"type":0,"pose":{"position":{"x":0,"y":0,"z":0},'
+            '"orientation":{"x":0,"y":0,"z":0,"w":1}},"thickness":%r,"scale_invariant":true,'
+            '"points":[%s],"color":{"r":1,"g":1,"b":1,"a":1},"colors":[%s],"indices":[]}]}]}'
+            % (sec, nsec, json.dumps(frame_id), float(thickness_px), pts, cols)).encode()
