@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lumped.stream import RunMeta, RunStatus, SampleBlock
+from lumped.stream import RunMeta, RunStatus, SampleBlock, concat_blocks
 
 from . import schemas as S
 from ._safe import Flusher, defer_sigint
@@ -66,6 +66,29 @@ def to_vehicle_frame(r: np.ndarray, pos: np.ndarray, h: np.ndarray) -> np.ndarra
     return out
 
 
+def rr_time_column(t: np.ndarray):
+    import rerun as rr
+
+    return rr.TimeColumn(TIMELINE, duration=np.asarray(t, dtype=float))
+
+
+def _segments(r: np.ndarray):
+    """(k, n, 3) node positions -> the k*(n-1) two-point strips (one per segment) as a ready
+    Arrow LineStrip3D array (Rerun's numpy path computes the offsets in a Python loop)."""
+    import pyarrow as pa
+    import rerun as rr
+
+    k, n, _ = r.shape
+    m = k * (n - 1)
+    pts = np.empty((k, n - 1, 2, 3), dtype=np.float32)
+    pts[:, :, 0] = r[:, :-1]
+    pts[:, :, 1] = r[:, 1:]
+    dtype = rr.components.LineStrip3DBatch._ARROW_DATATYPE
+    inner = pa.FixedSizeListArray.from_arrays(pa.array(pts.reshape(-1)), type=dtype.value_type)
+    offsets = pa.array(np.arange(0, 2 * m + 1, 2, dtype=np.int32))
+    return pa.ListArray.from_arrays(offsets, inner, type=dtype)
+
+
 def blueprint():
     import rerun.blueprint as rrb
 
@@ -90,7 +113,7 @@ class RerunSink:
     def __init__(self, path: str | os.PathLike, *, flush_interval_s: float = 2.0,
                  tension_scale: float | None = None, trail_interval_s: float = 1.0,
                  trail_every: int = 20, trail_points: int = 500, application_id: str = "towline",
-                 recording_id: str | None = None):
+                 recording_id: str | None = None, buffer_samples: int = 2000):
         self.path = Path(path)
         self.flush_interval_s = float(flush_interval_s)
         self.tension_scale = tension_scale
@@ -111,6 +134,9 @@ class RerunSink:
         self._hist_body: list[np.ndarray] = []
         self._hist_veh: list[np.ndarray] = []
         self._last_trail_t = -np.inf
+        self.buffer_samples = max(1, int(buffer_samples))
+        self._pending: list[SampleBlock] = []
+        self._pending_n = 0
         self.n_written = 0
         self.n_flushed = 0
 
@@ -143,39 +169,61 @@ class RerunSink:
             self._flusher = Flusher(self.flush_interval_s, self.flush, "towline-rrd-flush")
 
     def write(self, block: SampleBlock) -> None:
-        import rerun as rr
-
+        """Buffer the block; whole columns go out once ``buffer_samples`` samples are waiting,
+        at the flusher's interval (wall clock) and at close, so that a simulator handing over
+        small blocks costs a few send_columns calls per thousand samples, not 16 per block."""
         k = len(block)
         if k == 0 or self._rec is None or self._closed:
             return
+        with self._lock:
+            self._pending.append(block)
+            self._pending_n += k
+            due = self._pending_n >= self.buffer_samples
+        if due:
+            self._send_pending()
+
+    def _send_pending(self) -> None:
+        with self._lock:
+            if not self._pending or self._rec is None:
+                return
+            blocks = list(self._pending)
+            block = blocks[0] if len(blocks) == 1 else concat_blocks(blocks)
+            sends, trail_state = self._encode(block)  # interruptible: nothing touched yet
+            with defer_sigint():
+                rec = self._rec
+                times = [rr_time_column(block.t)]
+                for ent, cols in sends:
+                    rec.send_columns(ent, indexes=times, columns=cols)
+                trail = self._commit_trails(block, trail_state)
+                self._send_trail(rec, trail)
+                del self._pending[:len(blocks)]
+                self._pending_n -= len(block)
+                self.n_written += len(block)
+                self._dirty = True
+
+    def _encode(self, block: SampleBlock):
+        import rerun as rr
+
+        k = len(block)
         n = block.r.shape[1]
         ns = n - 1
         if self.tension_scale is None:
             self.tension_scale = S.nice_scale(1.25 * float(np.nanmax(block.tension)))
         rgba = S.tension_rgba(block.tension, self.tension_scale).reshape(k * ns, 4)
-        times = [rr.TimeColumn(TIMELINE, duration=np.asarray(block.t, dtype=float))]
-        seg = np.stack([block.r[:, :-1], block.r[:, 1:]], axis=2).reshape(k * ns, 2, 3)
         rv = to_vehicle_frame(block.r, block.vehicle_pos, block.vehicle_heading)
-        segv = np.stack([rv[:, :-1], rv[:, 1:]], axis=2).reshape(k * ns, 2, 3)
         lengths = np.full(k, ns)
         sends = [
-            ("world/cable", rr.LineStrips3D.columns(strips=seg, colors=rgba).partition(lengths)),
+            ("world/cable", rr.LineStrips3D.columns(
+                strips=_segments(block.r), colors=rgba).partition(lengths)),
             ("vehicle_frame/cable",
-             rr.LineStrips3D.columns(strips=segv, colors=rgba).partition(lengths)),
+             rr.LineStrips3D.columns(strips=_segments(rv), colors=rgba).partition(lengths)),
             ("world/body", rr.Points3D.columns(positions=block.r[:, 0])),
             ("world/vehicle", rr.Points3D.columns(positions=block.vehicle_pos)),
             ("vehicle_frame/body", rr.Points3D.columns(positions=rv[:, 0])),
         ]
         for ent, (key, _) in PLOTS.items():
             sends.append((ent, rr.Scalars.columns(scalars=_series(block, key))))
-        trail = self._trails(block)
-        with defer_sigint(), self._lock:
-            rec = self._rec
-            for ent, cols in sends:
-                rec.send_columns(ent, indexes=times, columns=cols)
-            self._send_trail(rec, trail)
-            self.n_written += k
-            self._dirty = True
+        return sends, self._due_trails(block)
 
     @staticmethod
     def _send_trail(rec, trail) -> None:
@@ -190,8 +238,22 @@ class RerunSink:
         rec.send_columns("world/vehicle/trail", indexes=tcol, columns=rr.LineStrips3D.columns(
             strips=veh, colors=np.tile([[120, 200, 255, 255]], (len(veh), 1))))
 
-    def _trails(self, block: SampleBlock):
-        """Decimated path so far, at the samples where a trail refresh falls due."""
+    def _due_trails(self, block: SampleBlock):
+        """Samples of ``block`` where a trail refresh falls due (no state changed)."""
+        due = []
+        last = self._last_trail_t
+        since = self._since_trail
+        for i, t in enumerate(block.t.tolist()):
+            since += 1
+            if since >= self.trail_every and t - last >= self.trail_interval_s - 1e-9:
+                due.append(i)
+                last = t
+                since = 0
+        return due, last, since
+
+    def _commit_trails(self, block: SampleBlock, state):
+        """Add the block to the path history; the decimated path at each due sample."""
+        due, self._last_trail_t, self._since_trail = state
         self._hist_t.append(np.asarray(block.t, float))
         self._hist_body.append(block.r[:, 0])
         self._hist_veh.append(block.vehicle_pos)
@@ -200,20 +262,8 @@ class RerunSink:
             self._hist_t = [t_all]
             self._hist_body = [np.concatenate(self._hist_body)]
             self._hist_veh = [np.concatenate(self._hist_veh)]
-        body_all, veh_all = self._hist_body[0], self._hist_veh[0]
         base = len(t_all) - len(block)
-        due = []
-        last = self._last_trail_t
-        since = self._since_trail
-        for i, t in enumerate(block.t):
-            since += 1
-            if since >= self.trail_every and t - last >= self.trail_interval_s - 1e-9:
-                due.append(i)
-                last = float(t)
-                since = 0
-        self._last_trail_t = last
-        self._since_trail = since
-        return self._trail_points(t_all, body_all, veh_all, base, due)
+        return self._trail_points(t_all, self._hist_body[0], self._hist_veh[0], base, due)
 
     def _trail_points(self, t_all, body_all, veh_all, base, due):
         if not due:
@@ -230,6 +280,7 @@ class RerunSink:
 
     def flush(self) -> None:
         with self._lock:
+            self._send_pending()
             if self._dirty and not self._closed and self._rec is not None:
                 n = self.n_written
                 self._rec.flush(timeout_sec=30.0)
@@ -250,6 +301,7 @@ class RerunSink:
             import rerun as rr
 
             try:
+                self._send_pending()
                 if self._since_trail and self._hist_t:  # the trail up to the last sample
                     t_all = self._hist_t[0]
                     tr = self._trail_points(t_all, self._hist_body[0], self._hist_veh[0], 0,
