@@ -8,7 +8,7 @@ from rerun.chunk import RrdReader
 
 from logs.rerun_sink import PLOTS, RerunSink, to_vehicle_frame
 from logs.synthetic import synthetic_blocks, synthetic_meta
-from lumped.stream import RunStatus, concat_blocks
+from lumped.stream import RunStatus, SampleBlock, concat_blocks
 
 from _logs_helpers import rerun_cli
 
@@ -113,3 +113,28 @@ def test_writes_nothing_into_home(tmp_path, monkeypatch):
     sink.close(RunStatus(reason="finished"))
     assert (tmp_path / "x.rrd").stat().st_size > 0
     assert list(home.rglob("*")) == []
+
+
+def test_buffered_sends_equal_one_send(tmp_path):
+    """The sink buffers blocks and sends whole columns every buffer_samples samples; how the
+    samples are grouped (tiny blocks, a buffer that splits them) changes no row and no value."""
+    blocks = list(synthetic_blocks(n_samples=N_SAMPLES, block_size=50, n_nodes=N_NODES))
+    whole = concat_blocks(blocks)
+    small = [SampleBlock(**{f: getattr(whole, f)[i:i + 3] for f in SampleBlock.__dataclass_fields__})
+             for i in range(0, N_SAMPLES, 3)]
+    out = {}
+    for name, bl, buf in [("one", blocks, 10_000), ("split", small, 7)]:
+        sink = RerunSink(tmp_path / f"{name}.rrd", tension_scale=10_000.0, buffer_samples=buf)
+        sink.open(synthetic_meta(N_NODES))
+        for b in bl:
+            sink.write(b)
+        if name == "split":
+            assert 0 < sink.n_written < N_SAMPLES  # sent in several goes before close
+        sink.close(RunStatus(reason="finished", n_samples=N_SAMPLES))
+        out[name] = _columns(tmp_path / f"{name}.rrd")
+    a, b = out["one"], out["split"]
+    keys = [k for k in a if k[0].startswith(("/world", "/vehicle_frame", "/plots"))
+            and not k[0].endswith("/trail")]
+    assert keys and set(keys) <= set(b)
+    for k in keys:
+        assert repr(a[k]) == repr(b[k]), k  # repr: NaN rows equal too
