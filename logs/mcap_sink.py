@@ -9,17 +9,19 @@ the chunk in progress).  A SIGKILLed run thus loses at most the last interval; t
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
-import struct
 import threading
 from pathlib import Path
 
 import numpy as np
+from mcap.opcode import Opcode
+from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 
-from lumped.stream import RunMeta, RunStatus, SampleBlock
+from lumped.stream import RunMeta, RunStatus, SampleBlock, concat_blocks
 
 from . import schemas as S
 from ._safe import Flusher, defer_sigint, fsync
@@ -40,7 +42,22 @@ def ns_of(t: np.ndarray) -> np.ndarray:
     return np.maximum(np.rint(np.asarray(t, dtype=float) * 1e9), 0).astype(np.int64)
 
 
-_MSG_HEAD = struct.Struct("<BQHIQQ")  # MCAP Message record: opcode, length, channel, seq, times
+# MCAP Message record header: opcode, record length, channel id, sequence, log and publish time
+_HEAD_DTYPE = np.dtype([("op", "u1"), ("len", "<u8"), ("ch", "<u2"), ("seq", "<u4"),
+                        ("lt", "<u8"), ("pt", "<u8")])
+assert _HEAD_DTYPE.itemsize == 31
+
+
+class _FastMessageIndex(MessageIndex):
+    """mcap's MessageIndex, written with one numpy call instead of two struct packs a record
+    (the same bytes)."""
+
+    def write(self, stream) -> None:
+        stream.start_record(Opcode.MESSAGE_INDEX)
+        stream.write2(self.channel_id)
+        stream.write4(len(self.records) * 16)
+        stream.write(np.asarray(self.records, dtype="<u8").reshape(-1).tobytes())
+        stream.finish_record()
 
 
 def add_messages(w: Writer, chans: list[int], times: list[int], datas: list[bytes]) -> int:
@@ -61,26 +78,33 @@ def add_messages(w: Writer, chans: list[int], times: list[int], datas: list[byte
         return sum(map(len, datas))
     if not chans:
         return 0
-    from mcap.records import MessageIndex
-
-    pack = _MSG_HEAD.pack
-    off = rb.count
-    parts = []
+    m = len(chans)
+    lens = np.fromiter(map(len, datas), dtype=np.int64, count=m)
+    ch = np.asarray(chans, dtype=np.int64)
+    lt = np.asarray(times, dtype=np.int64)
+    hdr = np.zeros(m, dtype=_HEAD_DTYPE)
+    hdr["op"] = 5
+    hdr["len"] = 22 + lens
+    hdr["ch"] = ch
+    hdr["lt"] = lt
+    hdr["pt"] = lt
+    raw = hdr.tobytes()
+    parts: list = [None] * (2 * m)
+    parts[0::2] = [raw[i:i + 31] for i in range(0, 31 * m, 31)]
+    parts[1::2] = datas
+    off = rb.count + np.concatenate([[0], np.cumsum(31 + lens)[:-1]])
+    buf.write(b"".join(parts))
     idx = cb.message_indices
-    total = 0
-    for c, t, d in zip(chans, times, datas):
-        ln = len(d)
-        parts.append(pack(5, 22 + ln, c, 0, t, t))
-        parts.append(d)
+    cmc = st.channel_message_counts
+    for c in np.unique(ch).tolist():
+        sel = ch == c
         mi = idx.get(c)
         if mi is None:
-            mi = idx[c] = MessageIndex(channel_id=c, records=[])
-        mi.records.append((t, off))
-        off += 31 + ln
-        total += ln
-    buf.write(b"".join(parts))
-    t0, t1 = min(times), max(times)
-    m = len(chans)
+            mi = idx[c] = _FastMessageIndex(channel_id=c, records=[])
+        mi.records.extend(zip(lt[sel].tolist(), off[sel].tolist()))
+        cmc[c] += int(sel.sum())
+    total = int(lens.sum())
+    t0, t1 = int(lt.min()), int(lt.max())
     if cb.num_messages == 0:
         cb.message_start_time = t0
     else:
@@ -89,9 +113,6 @@ def add_messages(w: Writer, chans: list[int], times: list[int], datas: list[byte
     cb.num_messages += m
     st.message_start_time = t0 if st.message_count == 0 else min(st.message_start_time, t0)
     st.message_end_time = max(st.message_end_time, t1)
-    cmc = st.channel_message_counts
-    for c in set(chans):
-        cmc[c] += chans.count(c)
     st.message_count += m
     w._Writer__maybe_finalize_chunk()
     return total
@@ -114,7 +135,8 @@ class McapSink:
 
     def __init__(self, path: str | os.PathLike, *, flush_interval_s: float = 2.0,
                  scene_interval_s: float = 10.0, tension_scale: float | None = None,
-                 chunk_bytes: int = 4 * 1024 * 1024, compression: str = "zstd"):
+                 chunk_bytes: int = 4 * 1024 * 1024, compression: str = "lz4",
+                 buffer_samples: int = 2000):
         self.path = Path(path)
         self.flush_interval_s = float(flush_interval_s)
         self.scene_interval_s = float(scene_interval_s)
@@ -122,6 +144,9 @@ class McapSink:
         self._chunk_bytes = int(chunk_bytes)
         self._compression = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                              "none": CompressionType.NONE}[compression]
+        self.buffer_samples = max(1, int(buffer_samples))
+        self._pending: list[SampleBlock] = []
+        self._pending_n = 0
         self._lock = threading.RLock()
         self._file = None
         self._writer: Writer | None = None
@@ -187,9 +212,30 @@ class McapSink:
             self._flusher = Flusher(self.flush_interval_s, self.flush, "towline-mcap-flush")
 
     def write(self, block: SampleBlock) -> None:
-        k = len(block)
-        if k == 0 or self._writer is None or self._closed:
+        """Buffer the block; the buffer is encoded and added to the open chunk once
+        ``buffer_samples`` samples wait, at every flush (wall-clock interval) and at close, so
+        the per-block costs of encoding are paid per thousand samples, not per block of a few
+        (a killed run still loses at most the flush interval)."""
+        if len(block) == 0 or self._writer is None or self._closed:
             return
+        with self._lock:
+            self._pending.append(block)
+            self._pending_n += len(block)
+            due = self._pending_n >= self.buffer_samples
+        if due:
+            self._write_pending()
+
+    def _write_pending(self) -> None:
+        with self._lock:
+            if not self._pending or self._writer is None:
+                return
+            n = len(self._pending)
+            self._write_block(self._pending[0] if n == 1 else concat_blocks(self._pending))
+            del self._pending[:n]
+            self._pending_n = sum(map(len, self._pending))
+
+    def _write_block(self, block: SampleBlock) -> None:
+        k = len(block)
         # Encode everything first (interruptible: nothing touched yet), whole block at once.
         ns = ns_of(block.t)
         node_t = S.node_tension(block.tension)
@@ -217,21 +263,17 @@ class McapSink:
             if tl[i] - last_scene >= self.scene_interval_s - 1e-9:
                 scenes[i] = S.scene_update_json_fast(int(ns[i]), block.r[i], rgba[i], WORLD)
                 last_scene = tl[i]
-        chans, times, datas = [], [], []
-        cols = [d for _, d in per_sample]
-        ids = [c for c, _ in per_sample]
-        nl = ns.tolist()
-        for i in range(k):
-            n = nl[i]
-            for c, d in zip(ids, cols):
-                chans.append(c)
-                datas.append(d[i])
-            if i in scenes:
-                chans.append(self._ch_line)
-                datas.append(scenes[i])
-            chans += (self._ch_tf, self._ch_tf)
-            datas += (tf_v[i], tf_b[i])
-            times += [n] * (len(chans) - len(times))
+        cols = [d for _, d in per_sample] + [tf_v, tf_b]
+        ids = [c for c, _ in per_sample] + [self._ch_tf, self._ch_tf]
+        m = len(ids)
+        datas = list(itertools.chain.from_iterable(zip(*cols)))
+        chans = ids * k
+        times = np.repeat(ns, m).tolist()
+        for i in sorted(scenes, reverse=True):  # after the sample's points, before its /tf
+            pos = i * m + len(per_sample)
+            datas.insert(pos, scenes[i])
+            chans.insert(pos, self._ch_line)
+            times.insert(pos, int(ns[i]))
         with defer_sigint(), self._lock:
             self.bytes_written += add_messages(self._writer, chans, times, datas)
             self._last_scene_t = last_scene
@@ -242,6 +284,8 @@ class McapSink:
     def flush(self) -> None:
         """Close the open chunk, write it out and fsync (called by the flusher thread)."""
         with self._lock:
+            if not self._closed:
+                self._write_pending()
             if self._dirty and not self._closed:
                 self._flush_locked()
 
@@ -265,6 +309,7 @@ class McapSink:
                     self._file.close()
                 return
             try:
+                self._write_pending()
                 self._writer.add_metadata("towline.status", {
                     "reason": status.reason, "message": status.message,
                     "t_end": repr(float(status.t_end)), "n_samples": str(int(status.n_samples)),

@@ -44,6 +44,24 @@ def test_round_trip_is_bit_exact(written):
     assert_blocks_identical(concat_blocks(blocks), c.block)
 
 
+def test_round_trip_through_the_buffer_and_small_chunks(tmp_path):
+    """Blocks buffered and written in several goes (a buffer smaller than a block, tiny chunks
+    that close mid-buffer) come back bit for bit, with one SceneUpdate per scene interval."""
+    blocks = list(synthetic_blocks(n_samples=250, block_size=60, n_nodes=21))
+    _write(tmp_path / "b.mcap", blocks, buffer_samples=25, chunk_bytes=20_000,
+           scene_interval_s=1.0)
+    c = read_mcap(tmp_path / "b.mcap")
+    assert c.finished and not c.problems and c.n_samples == 250
+    assert_blocks_identical(concat_blocks(blocks), c.block)
+    with open(tmp_path / "b.mcap", "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert len(summary.chunk_indexes) > 3
+        lines = [m.log_time for _, _, m in reader.iter_messages(topics=["/cable/line"])]
+    assert len(lines) == 25  # 250 samples 0.1 s apart, one line per 1 s of simulated time
+    assert np.all(np.diff(lines) == 1_000_000_000)
+
+
 def test_metadata_attachment_and_status(written):
     path, _ = written
     c = read_mcap(path)
@@ -70,7 +88,9 @@ def test_log_times_are_simulation_time_and_channels_have_schemas(written):
             "/towline/series": "towline.Series", "/towline/vehicle": "towline.Vehicle"}
         assert topics["/cable/points"].encoding == "protobuf"
         assert topics["/towline/series"].encoding == "jsonschema"
-        assert {c.compression for c in summary.chunk_indexes} == {"zstd"}
+        # compressed in chunks: lz4 by default (zstd's default level cost ~30 us a sample)
+        assert {c.compression for c in summary.chunk_indexes} == {"lz4"}
+        assert all(c.compressed_size < c.uncompressed_size for c in summary.chunk_indexes)
         times = [m.log_time for _, ch, m in reader.iter_messages(topics=["/towline/state"])]
         series = [json.loads(m.data) for _, _, m in reader.iter_messages(
             topics=["/towline/series"])]
