@@ -183,10 +183,17 @@ def bench_n(n, t_speed, quick):
             K.rhs_loop(sim.r, sim.v, prm, acc, ten, k)
     loop(2)
     tb = math.inf
-    for _ in range(REPEAT):
-        t0 = time.perf_counter()
-        loop(reps)
-        tb = min(tb, time.perf_counter() - t0)
+    csr = K.get_mxcsr() if K._X86 else None  # as run_block runs it: subnormals flushed
+    if csr is not None:
+        K.set_mxcsr(csr | K._MXCSR_FTZ_DAZ)
+    try:
+        for _ in range(REPEAT):
+            t0 = time.perf_counter()
+            loop(reps)
+            tb = min(tb, time.perf_counter() - t0)
+    finally:
+        if csr is not None:
+            K.set_mxcsr(csr)
     row["ns_rhs_ours"] = tb / reps / (n + 1) * 1e9
     row["ns_step_ours"] = best / res.steps / (n + 1) / 4 * 1e9
     # accuracy at the largest stable step vs a fine-step reference (same end time)

@@ -37,8 +37,12 @@ coefficients).
 from __future__ import annotations
 
 import math
+import platform
 
 import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
 
 from steady.forces import (CD_CONSTANT, CT_DIAMETER, CT_PERIMETER, body_drag, normal_drag,
                            side_force, tangential_drag)
@@ -842,6 +846,56 @@ def _set_vehicle(pieces, table, y0, t, r, v, vs):
     v[n, 2] = vs[5]
 
 
+# ----------------------------------------------------------------------------- subnormals
+# A cable started exactly at rest (initial = "hanging", v = 0) gets velocities that fall off
+# super-exponentially ahead of each wave front (every RK4 stage couples only neighbours):
+# values like 1e-160 m/s whose squares are subnormal.  x86 handles subnormal operands and
+# results in microcode, ~100 cycles each: at N >= 140 this tripled the cost of a step for the
+# first seconds of such a run.  run_block therefore sets the x86 MXCSR flush-to-zero and
+# denormals-are-zero bits (FTZ, DAZ) for its own duration and restores them: values below
+# 2.2e-308 (in any unit here: far below the round-off of every state variable) become 0; every
+# other operation is unchanged IEEE arithmetic.  Other CPUs: left as they are.
+_MXCSR_FTZ_DAZ = 0x8040
+_X86 = platform.machine().lower() in ("x86_64", "amd64", "i386", "i686", "x86")
+
+
+def _mxcsr_codegen(name):
+    def codegen(context, builder, signature, args):
+        i32 = ir.IntType(32)
+        slot = builder.alloca(i32)
+        if args:
+            builder.store(args[0], slot)
+        fnty = ir.FunctionType(ir.VoidType(), [ir.PointerType(ir.IntType(8))])
+        fn = builder.module.declare_intrinsic(name, fnty=fnty)
+        builder.call(fn, [builder.bitcast(slot, ir.PointerType(ir.IntType(8)))])
+        if args:
+            return context.get_dummy_value()
+        return builder.load(slot)
+    return codegen
+
+
+@intrinsic
+def _stmxcsr(typingctx):
+    return types.uint32(), _mxcsr_codegen("llvm.x86.sse.stmxcsr")
+
+
+@intrinsic
+def _ldmxcsr(typingctx, value):
+    return types.void(types.uint32), _mxcsr_codegen("llvm.x86.sse.ldmxcsr")
+
+
+@njit
+def get_mxcsr():
+    """The calling thread's x86 MXCSR register (x86 only)."""
+    return _stmxcsr()
+
+
+@njit
+def set_mxcsr(value):
+    """Load value into the calling thread's x86 MXCSR register (x86 only)."""
+    _ldmxcsr(np.uint32(value))
+
+
 def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
               out_r, out_v, out_ten, out_step):
     """Advance (r, v) in place by up to nsteps RK4 steps of dt (s) from global step step0
@@ -856,13 +910,21 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
     LLVM vectorizes (_run_block_soa; for constant-coefficient laws, simple_laws, the whole
     right-hand side, else all but the force laws themselves); beyond, on the (N+1, 3) arrays
     (_run_block_general).  Same steps and stages: results equal up to round-off.  The choice
-    is made here, in Python, so that a run compiles only the path it uses."""
-    if r.shape[0] - 1 <= MAX_SOA_SEGMENTS:
-        return _run_block_soa(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table,
-                              y0, out_r, out_v, out_ten, out_step,
-                              None if _simple_laws_py(prm) else prm)
-    return _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table,
-                              y0, out_r, out_v, out_ten, out_step)
+    is made here, in Python, so that a run compiles only the path it uses.  On x86 the block
+    runs with subnormals flushed to zero (see the "subnormals" comment above)."""
+    old = get_mxcsr() if _X86 else None
+    if old is not None:
+        set_mxcsr(old | _MXCSR_FTZ_DAZ)
+    try:
+        if r.shape[0] - 1 <= MAX_SOA_SEGMENTS:
+            return _run_block_soa(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table,
+                                  y0, out_r, out_v, out_ten, out_step,
+                                  None if _simple_laws_py(prm) else prm)
+        return _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces,
+                                  table, y0, out_r, out_v, out_ten, out_step)
+    finally:
+        if old is not None:
+            set_mxcsr(old)
 
 
 @njit

@@ -182,3 +182,44 @@ def test_large_n_takes_the_general_path():
     assert g == s == (K.OK, 4, 2)
     assert np.array_equal(rg, rs) and np.array_equal(vg, vs)
     assert np.array_equal(og[2], os_[2])
+
+
+@pytest.mark.skipif(not K._X86, reason="MXCSR is x86's")
+def test_run_block_restores_the_fp_mode():
+    """run_block flushes subnormals only while it runs: the caller's MXCSR control bits come
+    back (the low 6 bits are sticky exception flags the block may set) and numpy still makes
+    subnormals afterwards."""
+    sim = _sim(20)
+    before = K.get_mxcsr()
+    assert before & K._MXCSR_FTZ_DAZ == 0  # Python's default: IEEE gradual underflow
+    res, _, r, v = _block(K.run_block, sim, sim.disc.prm, 50, sim.dt, 10)
+    assert res[0] == K.OK
+    assert K.get_mxcsr() & ~0x3F == before & ~0x3F
+    tiny = np.float64(1e-160)
+    assert tiny * tiny == np.float64(1e-320) != 0.0
+
+
+def test_hanging_start_subnormals_do_not_matter():
+    """From rest (v = 0 exactly) the velocities ahead of the wave fronts pass through the
+    subnormal range; flushing them (run_block, x86) changes the state by less than 1e-300
+    (m, m/s, N): the same run without the flush (_run_block_soa called directly, IEEE gradual
+    underflow) differs only in values that are themselves near the subnormal range."""
+    n = 200
+    sim = _sim(n)
+    prm = sim.disc.prm
+    dt = 0.9 * 2.79 / sim.disc.omega_axial
+    cap = 5
+    o1 = (np.zeros((cap, n + 1, 3)), np.zeros((cap, n + 1, 3)), np.zeros((cap, n)),
+          np.zeros(cap, dtype=np.int64))
+    o2 = tuple(x.copy() for x in o1)
+    r1, v1 = sim.r.copy(), sim.v.copy()
+    r2, v2 = sim.r.copy(), sim.v.copy()
+    a = K.run_block(r1, v1, 0.0, 0, 400, dt, 100, prm, sim.path.pieces, sim.path.table,
+                    sim.path.y0, *o1)
+    b = K._run_block_soa(r2, v2, 0.0, 0, 400, dt, 100, prm, sim.path.pieces, sim.path.table,
+                         sim.path.y0, *o2, None)
+    assert a == b == (K.OK, 400, 4)
+    assert np.abs(v2[v2 != 0]).min() < 1e-300  # the unflushed run does go subnormal
+    assert np.abs(r1 - r2).max() < 1e-300
+    assert np.abs(v1 - v2).max() < 1e-300
+    assert np.abs(o1[2] - o2[2]).max() < 1e-300
