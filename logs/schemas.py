@@ -10,6 +10,7 @@ release are declared (decoders skip unknown fields).
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 
@@ -206,9 +207,11 @@ def decode_cable_state(buf: bytes) -> dict[str, np.ndarray | float | int]:
 
 
 def _num(x: float) -> float | None:
-    """JSON has no NaN: NaN (e.g. lag angle on a straight leg) is written as null."""
+    """JSON has no NaN: NaN (e.g. lag angle on a straight leg) is written as null.  Values of
+    the JSON channels keep 9 significant digits (float32's resolution, plenty for plots; the
+    exact values are in /towline/state)."""
     x = float(x)
-    return x if math.isfinite(x) else None
+    return float("%.9g" % x) if math.isfinite(x) else None
 
 
 def _stamp(ns: int) -> dict[str, int]:
@@ -465,39 +468,52 @@ def cable_states(block) -> list[bytes]:
     return [a + b for a, b in zip(_split(raw, k), legs)]
 
 
-def _jnum(x: float) -> str:
-    return repr(x) if math.isfinite(x) else "null"
+def _sec_nsec(t_ns: np.ndarray) -> tuple[list[int], list[int]]:
+    t = np.asarray(t_ns, dtype=np.int64)
+    return (t // 1_000_000_000).tolist(), (t % 1_000_000_000).tolist()
 
 
-_SERIES_TPL = ('{"timestamp":{"sec":%d,"nsec":%d},"t_s":%s,"body_radius_m":%s,'
-               '"body_depth_m":%s,"top_tension_N":%s,"lag_angle_rad":%s,"lag_angle_deg":%s,'
-               '"convergence":%s,"leg":%d}')
-_VEHICLE_TPL = ('{"timestamp":{"sec":%d,"nsec":%d},"x_m":%s,"y_m":%s,"z_m":%s,"vx_m_s":%s,'
-                '"vy_m_s":%s,"vz_m_s":%s,"heading_rad":%s,"heading_deg":%s}')
+def _fill_g(tpl: str, cols: list, k: int) -> list[bytes]:
+    """Like :func:`_fill` with float fields formatted by the template (%.9g, C speed); the
+    non-finite ones come out as nan/inf and are turned into JSON null afterwards (no key of
+    these messages contains 'nan' or 'inf')."""
+    if k == 0:
+        return []
+    vals = tuple(itertools.chain.from_iterable(zip(*cols)))
+    text = ((tpl + "\n") * k % vals)
+    if "nan" in text or "inf" in text:
+        text = text.replace("-inf", "null").replace("inf", "null").replace("nan", "null")
+    return text.encode().split(b"\n")[:k]
+
+
+_SERIES_TPL_G = ('{"timestamp":{"sec":%d,"nsec":%d},"t_s":%s,"body_radius_m":%.9g,'
+                 '"body_depth_m":%.9g,"top_tension_N":%.9g,"lag_angle_rad":%.9g,'
+                 '"lag_angle_deg":%.9g,"convergence":%.9g,"leg":%d}')
+_VEHICLE_TPL_G = ('{"timestamp":{"sec":%d,"nsec":%d},"x_m":%.9g,"y_m":%.9g,"z_m":%.9g,'
+                  '"vx_m_s":%.9g,"vy_m_s":%.9g,"vz_m_s":%.9g,"heading_rad":%.9g,'
+                  '"heading_deg":%.9g}')
 
 
 def series_jsons(block, t_ns: np.ndarray) -> list[bytes]:
-    """:func:`series_json` for every sample of a block (the same bytes)."""
+    """:func:`series_json` for every sample of a block (the same JSON values)."""
     lag = np.asarray(block.lag_angle, float)
-    cols = np.stack([block.t, block.body_radius, block.body_depth, block.top_tension, lag,
-                     np.degrees(lag), block.convergence], axis=1).tolist()
-    out = []
-    for n, row, leg in zip(t_ns.tolist(), cols, np.asarray(block.leg).tolist()):
-        sec, nsec = divmod(n, 1_000_000_000)
-        out.append((_SERIES_TPL % (sec, nsec, repr(row[0]), *map(_jnum, row[1:]), leg)).encode())
-    return out
+    sec, nsec = _sec_nsec(t_ns)
+    cols = [sec, nsec, list(map(repr, np.asarray(block.t, float).tolist()))]
+    cols += [np.asarray(c, float).tolist() for c in (
+        block.body_radius, block.body_depth, block.top_tension, lag, np.degrees(lag),
+        block.convergence)]
+    cols.append(np.asarray(block.leg).astype(np.int64).tolist())
+    return _fill_g(_SERIES_TPL_G, cols, len(sec))
 
 
 def vehicle_jsons(block, t_ns: np.ndarray) -> list[bytes]:
-    """:func:`vehicle_json` for every sample of a block (the same bytes)."""
+    """:func:`vehicle_json` for every sample of a block (the same JSON values)."""
     h = np.asarray(block.vehicle_heading, float)
-    cols = np.concatenate([block.vehicle_pos, block.vehicle_vel, h[:, None],
-                           np.degrees(h)[:, None]], axis=1).tolist()
-    out = []
-    for n, row in zip(t_ns.tolist(), cols):
-        sec, nsec = divmod(n, 1_000_000_000)
-        out.append((_VEHICLE_TPL % (sec, nsec, *map(_jnum, row))).encode())
-    return out
+    sec, nsec = _sec_nsec(t_ns)
+    cols = [sec, nsec] + [block.vehicle_pos[:, j].tolist() for j in range(3)]
+    cols += [block.vehicle_vel[:, j].tolist() for j in range(3)] + [h.tolist(),
+                                                                    np.degrees(h).tolist()]
+    return _fill_g(_VEHICLE_TPL_G, cols, len(sec))
 
 
 _COLOUR_STR = [repr(round(c / 255, 4)) for c in range(256)]

@@ -1,6 +1,6 @@
 """The block encoders of logs/schemas.py (whole SampleBlocks at once, for speed) give exactly the
-messages of the per-sample reference encoders: the same bytes for protobuf and the series JSON,
-the same JSON value for the SceneUpdate."""
+messages of the per-sample reference encoders: the same bytes for protobuf, the same JSON values
+for the series and the SceneUpdate."""
 
 from __future__ import annotations
 
@@ -53,8 +53,9 @@ def test_block_json_encoders_equal_per_sample_ones():
     rgba = S.tension_rgba(S.node_tension(b.tension), 1000.0)
     for i in range(len(b)):
         n = int(ns[i])
-        assert ser[i] == S.series_json(b, i, n)
-        assert veh[i] == S.vehicle_json(b, i, n)
+        assert json.loads(ser[i]) == json.loads(S.series_json(b, i, n))
+        assert json.loads(veh[i]) == json.loads(S.vehicle_json(b, i, n))
+        assert json.loads(ser[i])["t_s"] == b.t[i]  # time exact
         assert json.loads(ser[i])["lag_angle_rad"] is None or math.isfinite(b.lag_angle[i])
         fast = S.scene_update_json_fast(n, b.r[i], rgba[i])
         assert json.loads(fast) == json.loads(S.scene_update_json(n, b.r[i], rgba[i]))
