@@ -310,8 +310,11 @@ SCENE_UPDATE_SCHEMA = {
 
 def scene_update_json(ns: int, r: np.ndarray, rgba: np.ndarray, frame_id: str = "world",
                       thickness_px: float = 3.0) -> bytes:
-    """The cable (node positions r (n, 3), m) as one coloured LINE_STRIP entity 'cable'."""
-    pts = [{"x": float(a), "y": float(b), "z": float(c)} for a, b, c in r]
+    """The cable (node positions r (n, 3), m) as one coloured LINE_STRIP entity 'cable'.
+    Positions keep 7 significant digits (a drawing: 1 mm at 10 km; the exact state is in
+    /towline/state)."""
+    g = lambda x: float("%.7g" % x)  # noqa: E731
+    pts = [{"x": g(a), "y": g(b), "z": g(c)} for a, b, c in r]
     cols = [{"r": round(c[0] / 255, 4), "g": round(c[1] / 255, 4), "b": round(c[2] / 255, 4),
              "a": 1.0} for c in rgba]
     stamp = _stamp(ns)
@@ -521,10 +524,11 @@ _COLOUR_STR = [repr(round(c / 255, 4)) for c in range(256)]
 
 def scene_update_json_fast(ns: int, r: np.ndarray, rgba: np.ndarray, frame_id: str = "world",
                            thickness_px: float = 3.0) -> bytes:
-    """:func:`scene_update_json` built from string templates (the same JSON value; ~20x
+    """:func:`scene_update_json` built from string templates (the same JSON value; ~30x
     faster than per-vertex dicts)."""
     n = r.shape[0]
-    pts = ",".join(['{"x":%r,"y":%r,"z":%r}'] * n) % tuple(np.asarray(r, float).ravel().tolist())
+    pts = ",".join(['{"x":%.7g,"y":%.7g,"z":%.7g}'] * n) % tuple(
+        np.asarray(r, float).ravel().tolist())
     cs = _COLOUR_STR
     cols = ",".join(['{"r":%s,"g":%s,"b":%s,"a":1.0}' % (cs[a], cs[b], cs[c])
                      for a, b, c in np.asarray(rgba)[:, :3].tolist()])
