@@ -1,96 +1,150 @@
-"""Cost of logging (MCAP + Rerun sinks) and bytes per sample of each file.
+"""Cost of logging (MCAP + Rerun sinks) on the real simulator, and bytes per sample of each file.
 
-    .venv/bin/python benchmarks/bench_logs.py [--nodes 101] [--seconds 200]
+    .venv/bin/python benchmarks/bench_logs.py [--seconds 1500] [--step-seconds 300] [--repeats 3]
+                                              [--full]
 
-Two cases, as the issue asks: the default output interval (1 sample per 0.1 s of simulated
-time) and every step logged (dt = 0.01 s, so 10 samples per 0.1 s).  ``produce`` is any callable
-``produce(n_samples, block_size, n_nodes, dt_out) -> iterable of SampleBlock``; by default the
-synthetic stream of logs/synthetic.py, whose own cost is measured and subtracted.  Hook the real
-simulator in with ``run_case(produce=..., ...)``: then 'without logging' is the simulator alone
-and the overhead ratio is the issue's figure (limits: 10% default interval, 25% every step).
+The issue's limits: logging at the default output interval costs at most 10 % of the run's wall
+time, and at most 25 % when every step is logged.  Cases, all on the Fig. 5 preset (default
+legs: the turn entry) at the default 40 segments (41 nodes), each timed as ``Simulation.run``
+(numba compiled beforehand, sinks imported beforehand, the steady solutions of ``compare`` not
+part of the run):
+
+  default interval, RK4       output every 1 s (the default), the default stepper
+  default interval, implicit  the same with ``stepper = "implicit"`` (a few times faster, so
+                              the same logging is a larger share)
+  every step, RK4             output interval = the RK4 step (every step is a sample)
+
+For each: the run without logs, with the MCAP sink, with the .rrd sink, with both (the
+``towline simulate`` default), the overhead of each as a % of the run without logs against the
+limit, the same for CPU time (all threads: Rerun encodes and writes on its own threads), and
+bytes per sample of each file.  Wall times shown are the best of ``--repeats`` runs; the
+overhead is the median over repeats of the ratio to the run without logs of the same repeat
+(the machine is shared: pairing cancels slow spells; expect a few % of noise all the same).  ``--full`` adds the whole default ``towline simulate`` run
+(turn entry until settled, then the exit) for both steppers.
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 os.environ.setdefault("CI", "1")  # Rerun 0.41: no analytics
 
+import rerun  # noqa: E402,F401  (imported outside the timing, as the CLI does before the run)
+
 from logs.mcap_sink import McapSink  # noqa: E402
 from logs.rerun_sink import RerunSink  # noqa: E402
-from logs.synthetic import synthetic_blocks, synthetic_meta  # noqa: E402
-from lumped.stream import RunStatus  # noqa: E402
+from lumped.model import LumpedOptions  # noqa: E402
+from lumped.simulate import Simulation  # noqa: E402
+from towline.scenario import build_system  # noqa: E402
+
+CONFIGS = ("none", "mcap", "rrd", "both")
 
 
-def _synthetic(n_samples, block_size, n_nodes, dt_out):
-    return synthetic_blocks(n_samples=n_samples, block_size=block_size, n_nodes=n_nodes,
-                            dt_out=dt_out)
+def _sinks(cfg: str, d: Path) -> list:
+    out = []
+    if cfg in ("mcap", "both"):
+        out.append(McapSink(d / "r.mcap"))
+    if cfg in ("rrd", "both"):
+        out.append(RerunSink(d / "r.rrd"))
+    return out
 
 
-def _time(produce, args, sinks, meta) -> float:
-    t0 = time.perf_counter()
-    for s in sinks:
-        s.open(meta)
-    n = 0
-    for b in produce(*args):
-        for s in sinks:
-            s.write(b)
-        n += len(b)
-    for s in sinks:
-        s.close(RunStatus(reason="finished", n_samples=n))
-    return time.perf_counter() - t0
+def run_case(name: str, *, stepper: str = "rk4", max_time: float | None = 1500.0,
+             output_interval: float | None = 1.0, every_step: bool = False, repeats: int = 3,
+             n_segments: int = 40, limit: float = 10.0) -> dict:
+    sc = build_system({"preset": "fig5"})
 
+    def make(oi):
+        kw = dict(stepper=stepper, n_segments=n_segments)
+        if max_time is not None:
+            kw["max_time"] = max_time
+        if oi is not None:
+            kw["output_interval"] = oi
+        return Simulation(sc.system, options=LumpedOptions(**kw), compare=False)
 
-def run_case(name, *, produce=_synthetic, sim_seconds=200.0, dt_out=0.1, block_size=100,
-             n_nodes=101, repeats=3, sim_wall_per_sim_s=None):
-    n_samples = int(round(sim_seconds / dt_out))
-    args = (n_samples, block_size, n_nodes, dt_out)
-    meta = synthetic_meta(n_nodes)
+    oi = output_interval
+    if every_step:  # output interval = the step the default settings choose
+        probe = make(output_interval)
+        oi = probe.dt
+    make(oi).run(keep_samples=False)  # compile / load the numba cache
+    wall: dict[str, list[float]] = {c: [] for c in CONFIGS}
+    cpu: dict[str, list[float]] = {c: [] for c in CONFIGS}
+    size: dict[str, int] = {}
+    n_samples = 0
     with tempfile.TemporaryDirectory() as d:
         d = Path(d)
-        base = min(_time(produce, args, [], meta) for _ in range(repeats))
-        res = {}
-        for label, make in [("mcap", lambda: [McapSink(d / "r.mcap")]),
-                            ("rrd", lambda: [RerunSink(d / "r.rrd")]),
-                            ("both", lambda: [McapSink(d / "r.mcap"), RerunSink(d / "r.rrd")])]:
-            res[label] = min(_time(produce, args, make(), meta) for _ in range(repeats)) - base
-        size = {s: (d / f"r.{s}").stat().st_size for s in ("mcap", "rrd")}
-    print(f"\n== {name}: {n_samples} samples ({sim_seconds:g} s simulated, one per "
-          f"{dt_out:g} s), {n_nodes} nodes, blocks of {block_size}")
-    print(f"   producer alone (without logging): {base:8.3f} s wall")
-    for label, t in res.items():
-        print(f"   + {label:<5} sink(s):  {t:8.3f} s  = {1e6 * t / n_samples:7.1f} us/sample"
-              f"  = {t / sim_seconds * 100:6.2f} % of simulated time"
-              + (f"  ratio to run: {t / base * 100:5.1f} %" if produce is not _synthetic else ""))
-    for s, b in size.items():
-        print(f"   {s:<4} file: {b / n_samples:9.0f} bytes/sample ({b / 1e6:.1f} MB)")
-    if sim_wall_per_sim_s:
-        wall = sim_wall_per_sim_s * sim_seconds
-        print(f"   for a simulator taking {sim_wall_per_sim_s:g} s wall per simulated s: "
-              f"both sinks add {res['both'] / wall * 100:.1f} %")
-    return base, res, size
+        for _ in range(repeats):
+            for cfg in CONFIGS:  # interleaved, so a slow spell of the machine hits all alike
+                sim = make(oi)
+                sinks = _sinks(cfg, d)
+                gc.collect()
+                time.sleep(0.3)  # let the previous run's file writes and Rerun threads settle
+                c0, t0 = time.process_time(), time.perf_counter()
+                res = sim.run(sinks)
+                wall[cfg].append(time.perf_counter() - t0)
+                cpu[cfg].append(time.process_time() - c0)
+                n_samples = res.status.n_samples
+                for s in sinks:
+                    size[s.path.suffix[1:]] = s.path.stat().st_size
+        dt_s, k_out = sim.dt, sim.k_out
+    base = min(wall["none"])
+    span = f"{res.status.t_end:g} s simulated, ended: {res.status.reason}"
+    print(f"\n== {name}: {n_samples} samples ({span}, one per "
+          f"{dt_s * k_out:.4g} s; step {dt_s:.4g} s), {n_segments + 1} nodes, stepper {stepper}")
+    print(f"   without logs:      {base:8.3f} s wall  ({1e6 * base / n_samples:7.1f} us/sample)"
+          f"  cpu {min(cpu['none']):7.3f} s (all threads)")
+    out = {"base": base, "n": n_samples, "size": size}
+    for cfg in CONFIGS[1:]:
+        t = min(wall[cfg])
+        # overhead: the median over repeats of the ratio to the run without logs of the same
+        # repeat (paired, so a slow spell of the shared machine cancels out)
+        over = 100 * (float(np.median(np.array(wall[cfg]) / np.array(wall["none"]))) - 1)
+        cov = 100 * (float(np.median(np.array(cpu[cfg]) / np.array(cpu["none"]))) - 1)
+        verdict = (f"  {'meets' if over <= limit else 'MISSES'} the {limit:g} % limit"
+                   if cfg == "both" else "")
+        print(f"   with {cfg:<5}:       {t:8.3f} s wall  overhead {over:6.1f} %  "
+              f"({1e6 * (t - base) / n_samples:6.1f} us/sample; cpu {cov:+5.1f} %){verdict}")
+        out[cfg] = t
+        out[cfg + "_overhead_percent"] = over
+    for s, b in sorted(size.items()):
+        print(f"   {s:<4} file: {b / n_samples:7.0f} bytes/sample ({b / 1e6:.1f} MB)")
+    return out
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--nodes", type=int, default=101)
-    ap.add_argument("--seconds", type=float, default=200.0, help="simulated seconds")
+    ap.add_argument("--seconds", type=float, default=1500.0,
+                    help="simulated seconds of the default-interval cases (turn entry)")
+    ap.add_argument("--step-seconds", type=float, default=300.0,
+                    help="simulated seconds of the every-step case")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--segments", type=int, default=40)
+    ap.add_argument("--full", action="store_true",
+                    help="also the whole default run (turn entry until settled, then the exit; "
+                         "~10 s a run with RK4), both steppers")
     a = ap.parse_args()
-    print("Logging cost (synthetic producer; its own time is subtracted).  '% of simulated "
-          "time' is the logging wall time per simulated second: the simulator must take at "
-          "least 10x (default interval) / 4x (every step) that for the issue's 10% / 25% "
-          "limits.")
-    run_case("default output interval", sim_seconds=a.seconds, dt_out=0.1, n_nodes=a.nodes,
-             repeats=a.repeats)
-    run_case("every step logged (dt = 0.01 s)", sim_seconds=a.seconds / 10, dt_out=0.01,
-             n_nodes=a.nodes, repeats=a.repeats)
+    print("Logging cost on the real simulator (Fig. 5 turn entry).  Overhead = wall time with "
+          "the sink(s) / wall time without, minus 1; limits: 10 % at the default output "
+          "interval, 25 % with every step logged.")
+    run_case("default output interval, RK4", stepper="rk4", max_time=a.seconds,
+             repeats=a.repeats, n_segments=a.segments, limit=10.0)
+    run_case("default output interval, implicit", stepper="implicit", max_time=a.seconds,
+             repeats=a.repeats, n_segments=a.segments, limit=10.0)
+    run_case("every step logged, RK4", stepper="rk4", max_time=a.step_seconds,
+             every_step=True, repeats=a.repeats, n_segments=a.segments, limit=25.0)
+    if a.full:
+        for st in ("rk4", "implicit"):
+            run_case(f"whole default run (towline simulate), {st}", stepper=st, max_time=None,
+                     repeats=max(1, a.repeats - 1), n_segments=a.segments, limit=10.0)
 
 
 if __name__ == "__main__":
