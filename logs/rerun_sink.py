@@ -89,6 +89,19 @@ def _segments(r: np.ndarray):
     return pa.ListArray.from_arrays(offsets, inner, type=dtype)
 
 
+def _strips(strips: list[np.ndarray]):
+    """Strips of different lengths (each (m_i, 3), m) as a ready Arrow LineStrip3D array (Rerun
+    converts a list of arrays one strip at a time in Python)."""
+    import pyarrow as pa
+    import rerun as rr
+
+    dtype = rr.components.LineStrip3DBatch._ARROW_DATATYPE
+    pts = np.concatenate([np.asarray(x, dtype=np.float32).reshape(-1, 3) for x in strips])
+    offsets = np.concatenate([[0], np.cumsum([len(x) for x in strips])]).astype(np.int32)
+    inner = pa.FixedSizeListArray.from_arrays(pa.array(pts.reshape(-1)), type=dtype.value_type)
+    return pa.ListArray.from_arrays(pa.array(offsets), inner, type=dtype)
+
+
 def blueprint():
     import rerun.blueprint as rrb
 
@@ -234,9 +247,9 @@ class RerunSink:
         tt, body, veh, _ = trail
         tcol = [rr.TimeColumn(TIMELINE, duration=tt)]
         rec.send_columns("world/body/trail", indexes=tcol, columns=rr.LineStrips3D.columns(
-            strips=body, colors=np.tile([[255, 170, 0, 255]], (len(body), 1))))
+            strips=_strips(body), colors=np.tile([[255, 170, 0, 255]], (len(body), 1))))
         rec.send_columns("world/vehicle/trail", indexes=tcol, columns=rr.LineStrips3D.columns(
-            strips=veh, colors=np.tile([[120, 200, 255, 255]], (len(veh), 1))))
+            strips=_strips(veh), colors=np.tile([[120, 200, 255, 255]], (len(veh), 1))))
 
     def _due_trails(self, block: SampleBlock):
         """Samples of ``block`` where a trail refresh falls due (no state changed)."""

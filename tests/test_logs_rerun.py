@@ -138,3 +138,16 @@ def test_buffered_sends_equal_one_send(tmp_path):
     assert keys and set(keys) <= set(b)
     for k in keys:
         assert repr(a[k]) == repr(b[k]), k  # repr: NaN rows equal too
+
+
+def test_trail_values(rrd):
+    """The last trail is the body's path from the first to the last sample (float32), thinned
+    to at most trail_points points."""
+    path, ref = rrd
+    cols = _columns(path)
+    last = np.asarray(cols[("/world/body/trail", "LineStrips3D:strips")][-1][0])
+    assert 2 <= len(last) <= 500
+    np.testing.assert_array_equal(last[0], ref.r[0, 0].astype(np.float32))
+    np.testing.assert_array_equal(last[-1], ref.r[-1, 0].astype(np.float32))
+    veh = np.asarray(cols[("/world/vehicle/trail", "LineStrips3D:strips")][-1][0])
+    np.testing.assert_array_equal(veh[-1], ref.vehicle_pos[-1].astype(np.float32))
