@@ -19,7 +19,11 @@ For each: the run without logs, with the MCAP sink, with the .rrd sink, with bot
 limit, the same for CPU time (all threads: Rerun encodes and writes on its own threads), and
 bytes per sample of each file.  Wall times shown are the best of ``--repeats`` runs; the
 overhead is the median over repeats of the ratio to the run without logs of the same repeat
-(the machine is shared: pairing cancels slow spells; expect a few % of noise all the same).  ``--full`` adds the whole default ``towline simulate`` run
+(the machine is shared: pairing cancels slow spells; expect a few % of noise all the same).
+"In the sinks" is the wall time spent inside the sinks' own calls (open, write, close on the
+run's thread, flush on their flusher threads; median over repeats) as a % of the run without
+logs: the logging cost without the simulator's run-to-run noise, but without Rerun's own
+encoder threads (those show in the CPU figure).  The verdict takes the larger of the two.  ``--full`` adds the whole default ``towline simulate`` run
 (turn entry until settled, then the exit) for both steppers.
 """
 
@@ -47,6 +51,27 @@ from lumped.simulate import Simulation  # noqa: E402
 from towline.scenario import build_system  # noqa: E402
 
 CONFIGS = ("none", "mcap", "rrd", "both")
+
+
+class _Clock:
+    """Wall time spent inside a sink's own calls: open/write/close on the run's thread and
+    flush on the sink's flusher thread (the wrapper is installed before open(), which hands
+    ``self.flush`` to the flusher).  Rerun's internal encoder threads are not counted here;
+    they show in the CPU figures."""
+
+    def __init__(self, sink):
+        self.sink, self.seconds = sink, 0.0
+        for name in ("open", "write", "close", "flush"):
+            setattr(sink, name, self._timed(getattr(sink, name)))
+
+    def _timed(self, f):
+        def g(*a):
+            t0 = time.perf_counter()
+            try:
+                return f(*a)
+            finally:
+                self.seconds += time.perf_counter() - t0
+        return g
 
 
 def _sinks(cfg: str, d: Path) -> list:
@@ -78,6 +103,7 @@ def run_case(name: str, *, stepper: str = "rk4", max_time: float | None = 1500.0
     make(oi).run(keep_samples=False)  # compile / load the numba cache
     wall: dict[str, list[float]] = {c: [] for c in CONFIGS}
     cpu: dict[str, list[float]] = {c: [] for c in CONFIGS}
+    inside: dict[str, list[float]] = {c: [] for c in CONFIGS}
     size: dict[str, int] = {}
     n_samples = 0
     with tempfile.TemporaryDirectory() as d:
@@ -86,12 +112,14 @@ def run_case(name: str, *, stepper: str = "rk4", max_time: float | None = 1500.0
             for cfg in CONFIGS:  # interleaved, so a slow spell of the machine hits all alike
                 sim = make(oi)
                 sinks = _sinks(cfg, d)
+                clocks = [_Clock(x) for x in sinks]
                 gc.collect()
                 time.sleep(0.3)  # let the previous run's file writes and Rerun threads settle
                 c0, t0 = time.process_time(), time.perf_counter()
                 res = sim.run(sinks)
                 wall[cfg].append(time.perf_counter() - t0)
                 cpu[cfg].append(time.process_time() - c0)
+                inside[cfg].append(sum(c.seconds for c in clocks))
                 n_samples = res.status.n_samples
                 for s in sinks:
                     size[s.path.suffix[1:]] = s.path.stat().st_size
@@ -109,12 +137,16 @@ def run_case(name: str, *, stepper: str = "rk4", max_time: float | None = 1500.0
         # repeat (paired, so a slow spell of the shared machine cancels out)
         over = 100 * (float(np.median(np.array(wall[cfg]) / np.array(wall["none"]))) - 1)
         cov = 100 * (float(np.median(np.array(cpu[cfg]) / np.array(cpu["none"]))) - 1)
-        verdict = (f"  {'meets' if over <= limit else 'MISSES'} the {limit:g} % limit"
-                   if cfg == "both" else "")
+        ins = float(np.median(inside[cfg]))
+        ins_p = 100 * ins / base
+        verdict = (f"   -> {'meets' if max(over, ins_p) <= limit else 'MISSES'} the "
+                   f"{limit:g} % limit" if cfg == "both" else "")
         print(f"   with {cfg:<5}:       {t:8.3f} s wall  overhead {over:6.1f} %  "
-              f"({1e6 * (t - base) / n_samples:6.1f} us/sample; cpu {cov:+5.1f} %){verdict}")
+              f"(cpu {cov:+5.1f} %);  in the sinks {ins:6.3f} s = {ins_p:5.1f} % "
+              f"= {1e6 * ins / n_samples:5.1f} us/sample{verdict}")
         out[cfg] = t
         out[cfg + "_overhead_percent"] = over
+        out[cfg + "_inside_percent"] = ins_p
     for s, b in sorted(size.items()):
         print(f"   {s:<4} file: {b / n_samples:7.0f} bytes/sample ({b / 1e6:.1f} MB)")
     return out
