@@ -14,10 +14,13 @@ Prints:
    at 2 m/s.  At N = 20, 50, 100, 200, each code at its own largest stable step (same test
    for both: no NaN/runaway, peak tension <= 1.5 x that of a run at 1/50 of a segment period,
    bisection to 2 %): wall seconds per simulated second (fastest of 3 runs, both codes;
-   ours: the whole Simulation.run incl. sampling every 0.1 s, MoorDyn: its Step calls only), the speed ratio, ns per node per
-   right-hand-side evaluation (RK4: 4 per step, RK2: 2), and each code's accuracy at that
+   ours: the whole Simulation.run incl. sampling every 0.1 s, MoorDyn: its Step calls
+   only), the speed ratio, ns per node per right-hand-side evaluation (ours alone: the
+   right-hand side run_block uses, in a loop, as run_block runs it; "in-step" for both: wall
+   per step / nodes / evaluations per step, RK4: 4, RK2: 2), and each code's accuracy at that
    step against its own fine-step reference (max node position error after T_ACC s,
-   relative to the cable length).
+   relative to the cable length).  Both codes' steps sit at the linear stability limit of
+   the highest axial mode (damping ratio 0.8: |z| = 2.79 for RK4, 2.20 for RK2).
 3. The wall time of the default case (`towline simulate`: Fig. 5, turn entry until converged
    and exit until settled) and MoorDyn's wall time for the same simulated span, estimated from
    its measured wall per simulated second on that case's constant-coefficient twin at N = 40

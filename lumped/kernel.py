@@ -373,12 +373,13 @@ def _rhs_general(r, v, prm, acc, tension):
 
 
 # ----------------------------------------------------------------------------- SoA path
-# run_block's path up to MAX_SOA_SEGMENTS segments.  The state, the RK4 stage state and sums, the accelerations
-# and the per-segment work rows all live in ONE flat array B, row k at B[k * S : k * S + S]
-# with the row length S a compile-time constant.  Every loop below then has no loop-carried
-# state and only constant distances between the rows it reads and writes, so LLVM vectorizes
-# it with no run-time alias checks (with separate arrays those checks made it stay scalar below
-# ~45 segments); error_model="numpy" lets 1/L not raise, so the loops have no early exit.
+# run_block's path up to MAX_SOA_SEGMENTS segments.  The state, the RK4 stage state and sums,
+# the accelerations and the per-segment work rows all live in ONE flat array B, row k at
+# B[k * S : k * S + S] with the row length S a compile-time constant.  Every loop below then
+# has no loop-carried state and only constant distances between the rows it reads and writes,
+# so LLVM vectorizes it with no run-time alias checks (with separate arrays those checks made
+# it stay scalar below ~45 segments); error_model="numpy" lets 1/L not raise, so the loops
+# have no early exit.
 # For simple_laws one segment loop (_segments_soa) does it all, with the same operations in the
 # same order as _rhs_simple (the same bits); other laws take three (_geometry_soa, _laws_soa
 # calling steady/forces.py per segment, _drag_soa).  Nodes: _nodes_soa for both.
