@@ -20,7 +20,7 @@ limit, the same for CPU time (all threads: Rerun encodes and writes on its own t
 bytes per sample of each file.  Wall times shown are the best of ``--repeats`` runs; the
 overhead is the median over repeats of the ratio to the run without logs of the same repeat
 (the machine is shared: pairing cancels slow spells; expect a few % of noise all the same).
-"In the sinks" is the wall time spent inside the sinks' own calls (open, write, close on the
+"In the sinks" is the CPU time spent inside the sinks' own calls (open, write, close on the
 run's thread, flush on their flusher threads; median over repeats) as a % of the run without
 logs: the logging cost without the simulator's run-to-run noise, but without Rerun's own
 encoder threads (those show in the CPU figure).  The verdict takes the larger of the two.  ``--full`` adds the whole default ``towline simulate`` run
@@ -54,10 +54,11 @@ CONFIGS = ("none", "mcap", "rrd", "both")
 
 
 class _Clock:
-    """Wall time spent inside a sink's own calls: open/write/close on the run's thread and
-    flush on the sink's flusher thread (the wrapper is installed before open(), which hands
-    ``self.flush`` to the flusher).  Rerun's internal encoder threads are not counted here;
-    they show in the CPU figures."""
+    """CPU time (of the calling thread) spent inside a sink's own calls: open/write/close on
+    the run's thread and flush on the sink's flusher thread (the wrapper is installed before
+    open(), which hands ``self.flush`` to the flusher).  Thread CPU time, not wall: a flusher
+    waiting for the GIL while the simulator's numba block holds it is not logging work.
+    Rerun's internal encoder threads are not counted here; they show in the CPU figures."""
 
     def __init__(self, sink):
         self.sink, self.seconds = sink, 0.0
@@ -66,11 +67,11 @@ class _Clock:
 
     def _timed(self, f):
         def g(*a):
-            t0 = time.perf_counter()
+            t0 = time.thread_time()
             try:
                 return f(*a)
             finally:
-                self.seconds += time.perf_counter() - t0
+                self.seconds += time.thread_time() - t0
         return g
 
 
