@@ -69,3 +69,34 @@ class Flusher:
         self._stop.set()
         if self._thread is not threading.current_thread():
             self._thread.join(timeout=10.0)
+
+
+class BlockBuffer:
+    """Sample blocks a sink holds back so that it writes a thousand samples in one go rather
+    than a few per simulator block (the per-write costs are fixed).  The sink decides when to
+    write: when :meth:`add` says the buffer is full, at its wall-clock flush and at close."""
+
+    def __init__(self, limit: int):
+        self.limit = max(1, int(limit))
+        self._blocks: list = []
+        self.n = 0
+
+    def add(self, block) -> bool:
+        """Keep the block; True when ``limit`` samples or more are waiting."""
+        self._blocks.append(block)
+        self.n += len(block)
+        return self.n >= self.limit
+
+    def peek(self):
+        """(every waiting sample as one block, how many blocks it joins), or (None, 0)."""
+        from lumped.stream import concat_blocks
+
+        k = len(self._blocks)
+        if k == 0:
+            return None, 0
+        return (self._blocks[0] if k == 1 else concat_blocks(self._blocks)), k
+
+    def drop(self, k: int) -> None:
+        """Forget the first k blocks (once they are written)."""
+        self.n -= sum(len(b) for b in self._blocks[:k])
+        del self._blocks[:k]

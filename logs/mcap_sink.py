@@ -21,10 +21,10 @@ from mcap.opcode import Opcode
 from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 
-from lumped.stream import RunMeta, RunStatus, SampleBlock, concat_blocks
+from lumped.stream import RunMeta, RunStatus, SampleBlock
 
 from . import schemas as S
-from ._safe import Flusher, defer_sigint, fsync
+from ._safe import BlockBuffer, Flusher, defer_sigint, fsync
 
 FORMAT_VERSION = "1"
 WORLD, VEHICLE, BODY, MAP = "world", "vehicle", "body", "map"
@@ -145,8 +145,7 @@ class McapSink:
         self._compression = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                              "none": CompressionType.NONE}[compression]
         self.buffer_samples = max(1, int(buffer_samples))
-        self._pending: list[SampleBlock] = []
-        self._pending_n = 0
+        self._pending = BlockBuffer(self.buffer_samples)
         self._lock = threading.RLock()
         self._file = None
         self._writer: Writer | None = None
@@ -219,20 +218,17 @@ class McapSink:
         if len(block) == 0 or self._writer is None or self._closed:
             return
         with self._lock:
-            self._pending.append(block)
-            self._pending_n += len(block)
-            due = self._pending_n >= self.buffer_samples
+            due = self._pending.add(block)
         if due:
             self._write_pending()
 
     def _write_pending(self) -> None:
         with self._lock:
-            if not self._pending or self._writer is None:
+            block, n = self._pending.peek()
+            if block is None or self._writer is None:
                 return
-            n = len(self._pending)
-            self._write_block(self._pending[0] if n == 1 else concat_blocks(self._pending))
-            del self._pending[:n]
-            self._pending_n = sum(map(len, self._pending))
+            self._write_block(block)
+            self._pending.drop(n)
 
     def _write_block(self, block: SampleBlock) -> None:
         k = len(block)

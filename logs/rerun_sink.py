@@ -23,10 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
-from lumped.stream import RunMeta, RunStatus, SampleBlock, concat_blocks
+from lumped.stream import RunMeta, RunStatus, SampleBlock
 
 from . import schemas as S
-from ._safe import Flusher, defer_sigint
+from ._safe import BlockBuffer, Flusher, defer_sigint
 
 TIMELINE = "sim_time"
 
@@ -148,8 +148,7 @@ class RerunSink:
         self._hist_veh: list[np.ndarray] = []
         self._last_trail_t = -np.inf
         self.buffer_samples = max(1, int(buffer_samples))
-        self._pending: list[SampleBlock] = []
-        self._pending_n = 0
+        self._pending = BlockBuffer(self.buffer_samples)
         self.n_written = 0
         self.n_flushed = 0
 
@@ -189,18 +188,15 @@ class RerunSink:
         if k == 0 or self._rec is None or self._closed:
             return
         with self._lock:
-            self._pending.append(block)
-            self._pending_n += k
-            due = self._pending_n >= self.buffer_samples
+            due = self._pending.add(block)
         if due:
             self._send_pending()
 
     def _send_pending(self) -> None:
         with self._lock:
-            if not self._pending or self._rec is None:
+            block, n_blocks = self._pending.peek()
+            if block is None or self._rec is None:
                 return
-            blocks = list(self._pending)
-            block = blocks[0] if len(blocks) == 1 else concat_blocks(blocks)
             sends, trail_state = self._encode(block)  # interruptible: nothing touched yet
             with defer_sigint():
                 rec = self._rec
@@ -209,8 +205,7 @@ class RerunSink:
                     rec.send_columns(ent, indexes=times, columns=cols)
                 trail = self._commit_trails(block, trail_state)
                 self._send_trail(rec, trail)
-                del self._pending[:len(blocks)]
-                self._pending_n -= len(block)
+                self._pending.drop(n_blocks)
                 self.n_written += len(block)
                 self._dirty = True
 
