@@ -222,7 +222,6 @@ def cmd_simulate(args, sinks_hook=None) -> int:
     from lumped.path import path_from_section
     from lumped.simulate import Simulation
     from towline.scenario import scenario_from_args
-    from towline.units import parse
 
     over = _opt_overrides(args)
     args._log_prefix = None if args.no_logs else _log_prefix(args)

@@ -17,7 +17,6 @@ law in the actual (not mirrored) frame.
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 

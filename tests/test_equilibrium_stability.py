@@ -7,7 +7,6 @@ in a thin fluid (rho = 0.01 kg/m^3, so the motion is damped at all but nearly va
 the steady solver finds three whirls (validation whirl-critical).  The classical picture of a
 fold: the small and the large whirl are stable, the middle one (between them) is unstable."""
 
-import math
 
 import numpy as np
 import pytest

@@ -2,7 +2,6 @@
 residual is the rhs's own, it approaches the continuum solver as 1/N^2, and the
 turning-frame linearization matches a dense difference of the rhs."""
 
-import math
 
 import numpy as np
 import pytest

@@ -3,7 +3,6 @@ limits phi -> 0, Re -> 0 and in vacuum."""
 
 import math
 
-import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st

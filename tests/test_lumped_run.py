@@ -1,7 +1,6 @@
 """Run mechanics: checkpoint and exact restart, blow-up detection, the sink protocol
 (open once, close exactly once, also on blow-up and errors), leg switching on convergence."""
 
-import math
 
 import numpy as np
 import pytest

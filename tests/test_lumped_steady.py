@@ -3,7 +3,6 @@ same EA: like with like), with an error falling as 1/N^2; damping does not move 
 state; mirror symmetry of turn direction and lay.  Each check runs with both time steppers
 (RK4 and the implicit TR-BDF2): the settled state is the model's, not the stepper's."""
 
-import math
 
 import numpy as np
 import pytest

@@ -11,7 +11,7 @@ from scipy.special import j0, j1, y0, y1
 
 from steady import forces as F
 from steady import model as M
-from steady.solver import SolveOptions, solve
+from steady.solver import solve
 from towline.scenario import build_system
 
 G = M.G_STANDARD

@@ -3,7 +3,6 @@ lumped/equilibrium.py): text and --json, --stability N, --no-stability, bad N.""
 
 import json
 
-import pytest
 
 from towline.cli import main
 

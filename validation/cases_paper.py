@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from .runner import shrink_png
-from .common import lumped_available, plt, preset, rel, steady, system
+from .common import lumped_available, plt, preset, steady, system
 from .registry import CaseResult, check
 
 

@@ -3,7 +3,6 @@ represent, against our lumped model and the steady solver (validation/peers/moor
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 

@@ -3,7 +3,6 @@ Triantafyllou, WHOI-97-15, 1997, App. E), steady straight tow, through both mode
 
 from __future__ import annotations
 
-import numpy as np
 
 from .common import plt, preset, steady, system
 from .registry import CaseResult, case, check
