@@ -104,3 +104,14 @@ def test_cable_mass_given_once():
         M.Cable(length=1.0, diameter=0.01)
     with pytest.raises(InputError, match="^cable.mass_per_length"):
         M.Cable(length=1.0, diameter=0.01, mass_per_length=1.0, weight_per_length=9.8)
+
+
+def test_a_general_body_over_a_sphere_preset_replaces_the_body():
+    """Overriding a preset's sphere with a data-sheet body must not inherit the sphere's
+    diameter and weight (a new body, not a patch); a same-shape override still patches."""
+    s = build_system({"preset": "fig5", "body": {"shape": "general", "mass": 10.0,
+                                                  "volume": 0.5, "drag_area": 0.1}}).system
+    assert s.body.mass == 10.0 and s.body.volume == 0.5 and s.body.reference_diameter is None
+    t = build_system({"preset": "fig5", "body": {"weight": "300lbf"}}).system
+    assert t.body.reference_diameter == pytest.approx(1.2 * 0.3048)
+    assert t.body.mass * 9.80665 == pytest.approx(300 * 4.4482216152605)

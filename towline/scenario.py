@@ -160,7 +160,13 @@ def build_system(raw: dict[str, Any]) -> Scenario:
     base: dict[str, Any] = {}
     if "preset" in raw:
         base = cases.preset(raw["preset"])
-    merged = merge(base, {k: v for k, v in raw.items() if k != "preset"})
+    over = {k: v for k, v in raw.items() if k != "preset"}
+    if isinstance(over.get("body"), dict) and isinstance(base.get("body"), dict):
+        def shape(b):
+            return b.get("shape", "sphere" if "diameter" in b else "general")
+        if "shape" in over["body"] and shape(over["body"]) != shape(base["body"]):
+            base = {k: v for k, v in base.items() if k != "body"}  # a new body, not a patch
+    merged = merge(base, over)
     for sec in SCHEMA:
         if sec not in merged:
             raise InputError(sec, None, f"a [{sec}] section (or a preset)")
