@@ -118,3 +118,27 @@ def test_bad_sweep_input(run, no_compute, args, field):
     base[args[0]] = args[1]
     rc, out, err = run("steady", "sweep", *[x for kv in base.items() for x in kv])
     assert rc == 2 and len(err.strip().splitlines()) == 1 and field in err
+
+
+def test_no_solution_is_said_with_the_residual_over_the_range(capsys):
+    """60 kn on a 5 ft circle with 30000 ft of cable: R(l) - R_l stays positive over the whole
+    range (0, R_l + l] (a dense scan confirms it), so the command says there is no steady
+    solution, prints the residual over the range scanned, and exits 1."""
+    import numpy as np
+
+    from steady.solver import SolveOptions, solve
+    from towline.scenario import build_system
+
+    raw = {"preset": "fig5", "tow": {"speed": "60kn", "turn_radius": "5ft"},
+           "cable": {"length": "30000ft"}}
+    res = solve(build_system(raw).system, SolveOptions(n_lin=400, n_log=200))
+    assert not res.ok and res.solutions == []
+    good = np.isfinite(res.scan.residual)
+    assert good.sum() > 300 and np.all(res.scan.residual[good] > 0)
+    rc = C.main(["steady", "--speed", "60kn", "--radius", "5ft", "--length", "30000ft",
+               "--no-stability"])
+    out = capsys.readouterr().out
+    assert rc == 1
+    assert "no steady solution for R0 in (0, 9145.52] m" in out
+    assert "residual R(l; R0) - R_l over the range scanned" in out
+    assert out.count("residual =") >= 10
