@@ -398,6 +398,41 @@ W_TEN, W_EPS, W_TX, W_TY, W_TZ, W_HX, W_HY, W_HZ = (k * S for k in range(21, 29)
 N_ROWS = 35  # with the general laws' rows W_VT .. W_CS below
 
 
+@njit(inline="always", error_model="numpy")
+def _seg_state(B, j, ea, inv_l0, cl, cx, cy, cz):
+    """Segment j (nodes j, j+1) of the stage state Y: stretched length L (m), unit tangent
+    tau, strain eps (-), tension-only Kelvin-Voigt tension EA eps + c dL/dt (N, 0 when slack),
+    the relative flow's tangential part V_t (m/s, signed) and its normal part V_perp (m/s,
+    vector), Eq. (21).  Inlined into the segment loops (numba IR inlining: same code, same
+    vectorization, same results)."""
+    dx = B[Y_RX + j + 1] - B[Y_RX + j]
+    dy = B[Y_RY + j + 1] - B[Y_RY + j]
+    dz = B[Y_RZ + j + 1] - B[Y_RZ + j]
+    L = math.sqrt(dx * dx + dy * dy + dz * dz)
+    il = 1.0 / L
+    tx = dx * il
+    ty = dy * il
+    tz = dz * il
+    eps = L * inv_l0 - 1.0
+    vx0 = B[Y_VX + j]
+    vy0 = B[Y_VY + j]
+    vz0 = B[Y_VZ + j]
+    vx1 = B[Y_VX + j + 1]
+    vy1 = B[Y_VY + j + 1]
+    vz1 = B[Y_VZ + j + 1]
+    ldot = tx * (vx1 - vx0) + ty * (vy1 - vy0) + tz * (vz1 - vz0)
+    ten = ea * eps + cl * ldot
+    ten = ten if (eps > 0.0) & (ten > 0.0) else 0.0
+    ux = 0.5 * (vx0 + vx1) - cx
+    uy = 0.5 * (vy0 + vy1) - cy
+    uz = 0.5 * (vz0 + vz1) - cz
+    vt = ux * tx + uy * ty + uz * tz
+    px = ux - vt * tx
+    py = uy - vt * ty
+    pz = uz - vt * tz
+    return L, tx, ty, tz, eps, ten, vt, px, py, pz
+
+
 @njit(error_model="numpy")
 def _segments_soa(nseg, B, prm):
     """Per segment j (nodes j, j+1) of the stage state Y into the W rows: tension T (N), strain
@@ -412,31 +447,7 @@ def _segments_soa(nseg, B, prm):
     cy = prm[I_CURY]
     cz = prm[I_CURZ]
     for j in range(nseg):
-        dx = B[Y_RX + j + 1] - B[Y_RX + j]
-        dy = B[Y_RY + j + 1] - B[Y_RY + j]
-        dz = B[Y_RZ + j + 1] - B[Y_RZ + j]
-        L = math.sqrt(dx * dx + dy * dy + dz * dz)
-        il = 1.0 / L
-        tx = dx * il
-        ty = dy * il
-        tz = dz * il
-        eps = L * inv_l0 - 1.0
-        vx0 = B[Y_VX + j]
-        vy0 = B[Y_VY + j]
-        vz0 = B[Y_VZ + j]
-        vx1 = B[Y_VX + j + 1]
-        vy1 = B[Y_VY + j + 1]
-        vz1 = B[Y_VZ + j + 1]
-        ldot = tx * (vx1 - vx0) + ty * (vy1 - vy0) + tz * (vz1 - vz0)
-        ten = ea * eps + cl * ldot
-        ten = ten if (eps > 0.0) & (ten > 0.0) else 0.0
-        ux = 0.5 * (vx0 + vx1) - cx
-        uy = 0.5 * (vy0 + vy1) - cy
-        uz = 0.5 * (vz0 + vz1) - cz
-        vt = ux * tx + uy * ty + uz * tz
-        px = ux - vt * tx
-        py = uy - vt * ty
-        pz = uz - vt * tz
+        L, tx, ty, tz, eps, ten, vt, px, py, pz = _seg_state(B, j, ea, inv_l0, cl, cx, cy, cz)
         vn = math.sqrt(px * px + py * py + pz * pz)
         ft = kt * L * vt * abs(vt)
         fn = kn * L * vn
@@ -510,31 +521,7 @@ def _geometry_soa(nseg, B, prm):
     cy = prm[I_CURY]
     cz = prm[I_CURZ]
     for j in range(nseg):
-        dx = B[Y_RX + j + 1] - B[Y_RX + j]
-        dy = B[Y_RY + j + 1] - B[Y_RY + j]
-        dz = B[Y_RZ + j + 1] - B[Y_RZ + j]
-        L = math.sqrt(dx * dx + dy * dy + dz * dz)
-        il = 1.0 / L
-        tx = dx * il
-        ty = dy * il
-        tz = dz * il
-        eps = L * inv_l0 - 1.0
-        vx0 = B[Y_VX + j]
-        vy0 = B[Y_VY + j]
-        vz0 = B[Y_VZ + j]
-        vx1 = B[Y_VX + j + 1]
-        vy1 = B[Y_VY + j + 1]
-        vz1 = B[Y_VZ + j + 1]
-        ldot = tx * (vx1 - vx0) + ty * (vy1 - vy0) + tz * (vz1 - vz0)
-        ten = ea * eps + cl * ldot
-        ten = ten if (eps > 0.0) & (ten > 0.0) else 0.0
-        ux = 0.5 * (vx0 + vx1) - cx
-        uy = 0.5 * (vy0 + vy1) - cy
-        uz = 0.5 * (vz0 + vz1) - cz
-        vt = ux * tx + uy * ty + uz * tz
-        px = ux - vt * tx
-        py = uy - vt * ty
-        pz = uz - vt * tz
+        L, tx, ty, tz, eps, ten, vt, px, py, pz = _seg_state(B, j, ea, inv_l0, cl, cx, cy, cz)
         B[W_TEN + j] = ten
         B[W_EPS + j] = eps
         B[W_TX + j] = tx
