@@ -720,7 +720,7 @@ def _hermite(theta, h, x0, d0, x1, d1, i, c):
     return h00 * x0[i, c] + h10 * h * d0[i, c] + h01 * x1[i, c] + h11 * h * d1[i, c]
 
 
-@njit
+@njit(nogil=True)  # the GIL is released: a sink's writer thread runs meanwhile
 def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
               out_r, out_v, out_ten, out_step, ist):
     """TR-BDF2 with error control: advance (r, v) in place from t = t_origin + step0 dt to

@@ -720,7 +720,7 @@ def _finish(nseg, B, h6):
     return True
 
 
-@njit
+@njit(nogil=True)  # the GIL is released: a sink's writer thread runs meanwhile
 def _run_block_soa(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
                    out_r, out_v, out_ten, out_step, general):
     """run_block on the SoA block (at most MAX_SOA_SEGMENTS segments): the same steps and
@@ -915,7 +915,7 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
             set_mxcsr(old)
 
 
-@njit
+@njit(nogil=True)  # the GIL is released: a sink's writer thread runs meanwhile
 def _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
                        out_r, out_v, out_ten, out_step):
     """run_block for any force law (AoS state, _rhs_general)."""
