@@ -1,4 +1,5 @@
-"""Small helpers shared by the sinks: Ctrl-C deferral, fsync, a periodic flusher thread."""
+"""Small helpers shared by the sinks: Ctrl-C deferral, fsync, a periodic flusher thread, the
+writer thread that encodes and writes off the simulator's thread, the sample buffer."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ import contextlib
 import os
 import signal
 import threading
+import time
 from collections.abc import Callable, Iterator
 
 
@@ -71,32 +73,87 @@ class Flusher:
             self._thread.join(timeout=10.0)
 
 
+class Worker:
+    """A sink's writer thread.  The sink's write() only buffers; when the buffer is full it
+    kicks this thread, which runs ``work`` (encode and write what is buffered) while the
+    simulator goes on: its numba blocks release the GIL, and so do the compiled encoder,
+    compression and file writes, so on a second core the logging is mostly hidden.  Every
+    ``interval_s`` of wall time it also runs ``flush`` (write out and fsync), so data handed to
+    the sink reaches the disk within about one interval even if no further block arrives.
+
+    An exception in the thread stops it and is kept in :attr:`error`; the sink raises it at
+    its next write() or at close()."""
+
+    def __init__(self, interval_s: float, work: Callable[[], None], flush: Callable[[], None],
+                 name: str):
+        self._interval = float(interval_s)
+        self._work, self._flush = work, flush
+        self._kick = threading.Event()
+        self._stop = threading.Event()
+        self.error: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        next_flush = time.monotonic() + self._interval
+        while not self._stop.is_set():
+            kicked = self._kick.wait(max(0.0, next_flush - time.monotonic()))
+            if self._stop.is_set():
+                return
+            try:
+                if kicked:
+                    self._kick.clear()
+                    self._work()
+                if time.monotonic() >= next_flush:
+                    self._flush()
+                    next_flush = time.monotonic() + self._interval
+            except BaseException as e:  # noqa: BLE001 - handed to the sink's thread
+                self.error = e
+                return
+
+    def kick(self) -> None:
+        self._kick.set()
+
+    def stop(self) -> None:
+        """Stop after the work in progress (the sink writes what is left itself)."""
+        self._stop.set()
+        self._kick.set()
+        if self._thread is not threading.current_thread():
+            self._thread.join()
+
+
 class BlockBuffer:
     """Sample blocks a sink holds back so that it writes a thousand samples in one go rather
     than a few per simulator block (the per-write costs are fixed).  The sink decides when to
-    write: when :meth:`add` says the buffer is full, at its wall-clock flush and at close."""
+    write: when :meth:`add` says the buffer is full, at its wall-clock flush and at close.
+    Thread-safe: the simulator's thread adds while the sink's writer thread takes."""
 
     def __init__(self, limit: int):
         self.limit = max(1, int(limit))
         self._blocks: list = []
         self.n = 0
+        self._lock = threading.Lock()
 
     def add(self, block) -> bool:
         """Keep the block; True when ``limit`` samples or more are waiting."""
-        self._blocks.append(block)
-        self.n += len(block)
-        return self.n >= self.limit
+        with self._lock:
+            self._blocks.append(block)
+            self.n += len(block)
+            return self.n >= self.limit
 
     def peek(self):
         """(every waiting sample as one block, how many blocks it joins), or (None, 0)."""
         from lumped.stream import concat_blocks
 
-        k = len(self._blocks)
+        with self._lock:
+            blocks = list(self._blocks)
+        k = len(blocks)
         if k == 0:
             return None, 0
-        return (self._blocks[0] if k == 1 else concat_blocks(self._blocks)), k
+        return (blocks[0] if k == 1 else concat_blocks(blocks)), k
 
     def drop(self, k: int) -> None:
         """Forget the first k blocks (once they are written)."""
-        self.n -= sum(len(b) for b in self._blocks[:k])
-        del self._blocks[:k]
+        with self._lock:
+            self.n -= sum(len(b) for b in self._blocks[:k])
+            del self._blocks[:k]

@@ -7,3 +7,8 @@ from towline.errors import TowlineError
 
 class LogError(TowlineError):
     """A log file that cannot be read (missing, not MCAP/RRD, corrupt beyond recovery)."""
+
+
+class LogWriteError(TowlineError):
+    """A log file that could not be written part way through a run (disk full, file too
+    large, I/O error): says which file, why, and how much of the run it keeps."""

@@ -1,30 +1,32 @@
 """MCAP sink: the archive of record of a run, written while the run goes.
 
-Chunks are zstd-compressed.  A chunk is normally closed only when it fills (``chunk_bytes``); to
-bound what a killed process loses, a flusher thread closes the open chunk, writes it and fsyncs
-the file every ``flush_interval_s`` seconds of wall time (mcap 1.6's ``Writer.flush()`` closes
-the chunk in progress).  A SIGKILLed run thus loses at most the last interval; the reader
-(:mod:`logs.mcap_reader`) recovers every complete chunk of a file without a summary.
+Chunks are lz4-compressed (zstd or none on request).  Every message of a buffered block is
+encoded by one compiled call (:mod:`logs._encode`, the GIL released) and goes into the open chunk
+of :class:`logs.mcap_writer.McapWriter` at once.  A chunk is normally closed only when it fills
+(``chunk_bytes``); to bound what a killed process loses, a flusher thread closes the open chunk,
+writes it and fsyncs the file every ``flush_interval_s`` seconds of wall time.  A SIGKILLed run
+thus loses at most the last interval; the reader (:mod:`logs.mcap_reader`) recovers every
+complete chunk of a file without a summary.
 """
 
 from __future__ import annotations
 
-import itertools
 import json
 import math
 import os
+import struct
 import threading
 from pathlib import Path
 
 import numpy as np
-from mcap.opcode import Opcode
-from mcap.records import MessageIndex
-from mcap.writer import CompressionType, Writer
 
 from lumped.stream import RunMeta, RunStatus, SampleBlock
 
 from . import schemas as S
-from ._safe import BlockBuffer, Flusher, defer_sigint, fsync
+from ._encode import Templates
+from ._safe import BlockBuffer, Worker, defer_sigint, fsync
+from .errors import LogWriteError
+from .mcap_writer import McapWriter
 
 FORMAT_VERSION = "1"
 WORLD, VEHICLE, BODY, MAP = "world", "vehicle", "body", "map"
@@ -42,82 +44,6 @@ def ns_of(t: np.ndarray) -> np.ndarray:
     return np.maximum(np.rint(np.asarray(t, dtype=float) * 1e9), 0).astype(np.int64)
 
 
-# MCAP Message record header: opcode, record length, channel id, sequence, log and publish time
-_HEAD_DTYPE = np.dtype([("op", "u1"), ("len", "<u8"), ("ch", "<u2"), ("seq", "<u4"),
-                        ("lt", "<u8"), ("pt", "<u8")])
-assert _HEAD_DTYPE.itemsize == 31
-
-
-class _FastMessageIndex(MessageIndex):
-    """mcap's MessageIndex, written with one numpy call instead of two struct packs a record
-    (the same bytes)."""
-
-    def write(self, stream) -> None:
-        stream.start_record(Opcode.MESSAGE_INDEX)
-        stream.write2(self.channel_id)
-        stream.write4(len(self.records) * 16)
-        stream.write(np.asarray(self.records, dtype="<u8").reshape(-1).tobytes())
-        stream.finish_record()
-
-
-def add_messages(w: Writer, chans: list[int], times: list[int], datas: list[bytes]) -> int:
-    """``w.add_message(c, t, d, t)`` for many messages at once (log time = publish time).
-
-    mcap 1.6's add_message costs ~10 us a message in Python (a record object, struct packs,
-    index and statistics updates); this writes the same Message records into the open chunk in
-    one go and does the same bookkeeping.  Falls back to add_message when the Writer's
-    internals are not the ones this was written against.  Returns the payload bytes."""
-    cb = getattr(w, "_Writer__chunk_builder", None)
-    st = getattr(w, "_Writer__statistics", None)
-    rb = getattr(cb, "record_writer", None)
-    buf = getattr(rb, "_buffer", None)
-    if cb is None or st is None or buf is None or not hasattr(cb, "message_indices") \
-            or not hasattr(w, "_Writer__maybe_finalize_chunk"):
-        for c, t, d in zip(chans, times, datas):
-            w.add_message(c, t, d, t)
-        return sum(map(len, datas))
-    if not chans:
-        return 0
-    m = len(chans)
-    lens = np.fromiter(map(len, datas), dtype=np.int64, count=m)
-    ch = np.asarray(chans, dtype=np.int64)
-    lt = np.asarray(times, dtype=np.int64)
-    hdr = np.zeros(m, dtype=_HEAD_DTYPE)
-    hdr["op"] = 5
-    hdr["len"] = 22 + lens
-    hdr["ch"] = ch
-    hdr["lt"] = lt
-    hdr["pt"] = lt
-    raw = hdr.tobytes()
-    parts: list = [None] * (2 * m)
-    parts[0::2] = [raw[i:i + 31] for i in range(0, 31 * m, 31)]
-    parts[1::2] = datas
-    off = rb.count + np.concatenate([[0], np.cumsum(31 + lens)[:-1]])
-    buf.write(b"".join(parts))
-    idx = cb.message_indices
-    cmc = st.channel_message_counts
-    for c in np.unique(ch).tolist():
-        sel = ch == c
-        mi = idx.get(c)
-        if mi is None:
-            mi = idx[c] = _FastMessageIndex(channel_id=c, records=[])
-        mi.records.extend(zip(lt[sel].tolist(), off[sel].tolist()))
-        cmc[c] += int(sel.sum())
-    total = int(lens.sum())
-    t0, t1 = int(lt.min()), int(lt.max())
-    if cb.num_messages == 0:
-        cb.message_start_time = t0
-    else:
-        cb.message_start_time = min(cb.message_start_time, t0)
-    cb.message_end_time = max(cb.message_end_time, t1)
-    cb.num_messages += m
-    st.message_start_time = t0 if st.message_count == 0 else min(st.message_start_time, t0)
-    st.message_end_time = max(st.message_end_time, t1)
-    st.message_count += m
-    w._Writer__maybe_finalize_chunk()
-    return total
-
-
 def _jsonable(x):
     if isinstance(x, np.ndarray):
         return x.tolist()
@@ -130,30 +56,116 @@ def _dumps(x) -> str:
     return json.dumps(x, default=_jsonable, allow_nan=True)
 
 
+class _Layout:
+    """Byte offsets of the float64 columns of one sample's row (see McapSink._rows)."""
+
+    def __init__(self, n: int):
+        self.off: dict[str, tuple[int, int]] = {}
+        p = 0
+        for name, w in (("t", 1), ("r", 3 * n), ("v", 3 * n), ("tension", n - 1),
+                        ("vehicle_pos", 3), ("vehicle_vel", 3), ("vehicle_heading", 1),
+                        ("body_radius", 1), ("body_depth", 1), ("top_tension", 1),
+                        ("lag_angle", 1), ("convergence", 1), ("q_vehicle", 4),
+                        ("body_pos", 3), ("q_body", 4)):
+            self.off[name] = (8 * p, 8 * w)
+            p += w
+        self.width = p
+
+    def __getitem__(self, name: str) -> tuple[int, int]:
+        return self.off[name]
+
+
+# integer and float columns of the compiled encoder
+_I_NS, _I_SEC, _I_NSEC, _I_LEG = range(4)
+_SERIES_F = ("body_radius_m", "body_depth_m", "top_tension_N", "lag_angle_rad", "lag_angle_deg",
+             "convergence")
+_VEHICLE_F = ("x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s", "heading_rad", "heading_deg")
+_SRC_F64, _SRC_POINTS = 0, 1
+
+
+def _pb_double(t: Templates, key: bytes, lay: _Layout, name: str, j: int = 0) -> None:
+    t.lit(key).raw(_SRC_F64, lay[name][0] + 8 * j, 8)
+
+
+def build_templates(n: int, ch: dict[str, int]) -> tuple[Templates, _Layout]:
+    """The per-sample messages (state, series, vehicle, points, /tf vehicle, /tf body) as
+    templates for the compiled encoder; bytes equal to schemas.cable_state, series_json,
+    vehicle_json, point_clouds and frame_transform."""
+    from . import _pb
+
+    lay = _Layout(n)
+    t = Templates()
+    # towline.CableState (schemas.cable_state)
+    _pb_double(t, b"\x09", lay, "t")
+    t.lit(_pb.f_varint(2, n))
+    for num, name in ((3, "r"), (4, "v"), (5, "tension"), (6, "vehicle_pos"), (7, "vehicle_vel")):
+        o, w = lay[name]
+        t.lit(_pb.key(num, 2) + _pb.varint(w)).raw(_SRC_F64, o, w)
+    for key, name in ((b"\x41", "vehicle_heading"), (b"\x49", "body_radius"),
+                      (b"\x51", "body_depth"), (b"\x59", "top_tension"), (b"\x61", "lag_angle"),
+                      (b"\x69", "convergence")):
+        _pb_double(t, key, lay, name)
+    t.lit(b"\x70").varint(_I_LEG).end(ch["state"])
+    # towline.Series (JSON)
+    t.lit('{"timestamp":{"sec":').integer(_I_SEC).lit(',"nsec":').integer(_I_NSEC)
+    t.lit('},"t_s":').secs(_I_NS)
+    for j, name in enumerate(_SERIES_F):
+        t.lit(f',"{name}":').g9(j)
+    t.lit(',"leg":').integer(_I_LEG).lit("}").end(ch["series"])
+    # towline.Vehicle (JSON)
+    t.lit('{"timestamp":{"sec":').integer(_I_SEC).lit(',"nsec":').integer(_I_NSEC).lit("}")
+    for j, name in enumerate(_VEHICLE_F):
+        t.lit(f',"{name}":').g9(len(_SERIES_F) + j)
+    t.lit("}").end(ch["vehicle"])
+    # foxglove.PointCloud (schemas.point_clouds)
+    per = n * S.POINT_STRIDE
+    t.timestamp(_I_SEC, _I_NSEC).lit(
+        _pb.f_str(2, WORLD) + _pb.f_len(3, S._IDENTITY_POSE) + _pb.f_fixed32(4, S.POINT_STRIDE)
+        + S._POINT_FIELDS + _pb.key(6, 2) + _pb.varint(per)).raw(_SRC_POINTS, 0, per)
+    t.end(ch["points"])
+    # foxglove.FrameTransform world -> vehicle, world -> body (schemas.frame_transform)
+    for child, pos, q in ((VEHICLE, "vehicle_pos", "q_vehicle"), (BODY, "body_pos", "q_body")):
+        t.timestamp(_I_SEC, _I_NSEC).lit(_pb.f_str(2, WORLD) + _pb.f_str(3, child))
+        t.lit(b"\x22\x1b")
+        for j, key in enumerate((b"\x09", b"\x11", b"\x19")):
+            _pb_double(t, key, lay, pos, j)
+        t.lit(b"\x2a\x24")
+        for j, key in enumerate((b"\x09", b"\x11", b"\x19", b"\x21")):
+            _pb_double(t, key, lay, q, j)
+        t.end(ch["tf"])
+    return t, lay
+
+
 class McapSink:
     """Writes one run to ``path`` (.mcap).  See the README section 'Logs' for the channels."""
 
     def __init__(self, path: str | os.PathLike, *, flush_interval_s: float = 2.0,
                  scene_interval_s: float = 10.0, tension_scale: float | None = None,
                  chunk_bytes: int = 4 * 1024 * 1024, compression: str = "lz4",
-                 buffer_samples: int = 2000):
+                 buffer_samples: int = 2000, threaded: bool = True):
         self.path = Path(path)
         self.flush_interval_s = float(flush_interval_s)
         self.scene_interval_s = float(scene_interval_s)
         self.tension_scale = tension_scale
         self._chunk_bytes = int(chunk_bytes)
-        self._compression = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
-                             "none": CompressionType.NONE}[compression]
+        if compression not in ("lz4", "zstd", "none"):
+            raise ValueError(f"compression {compression!r}: allowed lz4, zstd, none")
+        self._compression = compression
         self.buffer_samples = max(1, int(buffer_samples))
         self._pending = BlockBuffer(self.buffer_samples)
+        # the writer thread may lag by this much before write() encodes on the caller's thread
+        self._max_pending = 4 * self.buffer_samples
+        self.threaded = bool(threaded)
         self._lock = threading.RLock()
         self._file = None
-        self._writer: Writer | None = None
-        self._flusher: Flusher | None = None
+        self._writer: McapWriter | None = None
+        self._worker: Worker | None = None
+        self._t_flushed = -math.inf
         self._closed = False
         self._dirty = False
         self._last_scene_t = -math.inf
         self._t_last = -math.inf
+        self._out_buf: np.ndarray | None = None
         self.n_written = 0  # samples handed to the writer
         self.n_flushed = 0  # samples known to be on disk
         self.bytes_written = 0
@@ -164,9 +176,9 @@ class McapSink:
             self.meta = meta
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._file = open(self.path, "wb")
-            w = self._writer = Writer(self._file, chunk_size=self._chunk_bytes,
-                                      compression=self._compression)
-            w.start(profile="", library=f"towline {meta.version} (mcap python)")
+            w = self._writer = McapWriter(self._file, chunk_bytes=self._chunk_bytes,
+                                          compression=self._compression)
+            w.start(profile="", library=f"towline {meta.version}")
             pb = lambda name: w.register_schema(name, "protobuf", S.descriptor_set(name))  # noqa: E731
             js = lambda sch: w.register_schema(  # noqa: E731
                 sch["title"], "jsonschema", json.dumps(sch).encode())
@@ -174,14 +186,18 @@ class McapSink:
                 pb("towline.CableState")
             s_scene, s_series, s_veh = js(S.SCENE_UPDATE_SCHEMA), js(S.SERIES_SCHEMA), \
                 js(S.VEHICLE_SCHEMA)
-            self._ch_state = w.register_channel(TOPIC_STATE, "protobuf", s_state,
-                                                {"units": "SI: m, m/s, N, rad, s"})
-            self._ch_series = w.register_channel(TOPIC_SERIES, "json", s_series)
-            self._ch_vehicle = w.register_channel(TOPIC_VEHICLE, "json", s_veh)
-            self._ch_points = w.register_channel(TOPIC_POINTS, "protobuf", s_points,
-                                                 {"frame": WORLD, "units": "m, N"})
-            self._ch_line = w.register_channel(TOPIC_LINE, "json", s_scene, {"frame": WORLD})
-            self._ch_tf = w.register_channel(TOPIC_TF, "protobuf", s_tf)
+            ch = {
+                "state": w.register_channel(TOPIC_STATE, "protobuf", s_state,
+                                            {"units": "SI: m, m/s, N, rad, s"}),
+                "series": w.register_channel(TOPIC_SERIES, "json", s_series),
+                "vehicle": w.register_channel(TOPIC_VEHICLE, "json", s_veh),
+                "points": w.register_channel(TOPIC_POINTS, "protobuf", s_points,
+                                             {"frame": WORLD, "units": "m, N"}),
+                "line": w.register_channel(TOPIC_LINE, "json", s_scene, {"frame": WORLD}),
+                "tf": w.register_channel(TOPIC_TF, "protobuf", s_tf),
+            }
+            self._ch = ch
+            self._tpls: dict[int, tuple] = {}  # node count -> (templates, layout)
             md = {
                 "format_version": FORMAT_VERSION,
                 "version": meta.version,
@@ -201,80 +217,133 @@ class McapSink:
                 name = meta.scenario_name or "scenario.txt"
                 media = "application/toml" if name.endswith(".toml") else (
                     "application/json" if name.endswith(".json") else "text/plain")
-                w.add_attachment(create_time=0, log_time=0, name=name, media_type=media,
-                                 data=meta.scenario_text.encode())
+                w.add_attachment(name=name, media_type=media, data=meta.scenario_text.encode())
             # Viewers want z up: a fixed map -> world transform (rotate +90 deg about x: y -> z).
             h = math.sqrt(0.5)
-            w.add_message(self._ch_tf, 0, S.frame_transform(0, MAP, WORLD, (0, 0, 0),
-                                                            (h, 0, 0, h)), 0)
+            w.add_message(ch["tf"], 0, S.frame_transform(0, MAP, WORLD, (0, 0, 0), (h, 0, 0, h)))
             self._flush_locked()
-            self._flusher = Flusher(self.flush_interval_s, self.flush, "towline-mcap-flush")
+            self._worker = Worker(self.flush_interval_s, self._write_pending, self.flush,
+                                  "towline-mcap-writer")
 
     def write(self, block: SampleBlock) -> None:
-        """Buffer the block; the buffer is encoded and added to the open chunk once
-        ``buffer_samples`` samples wait, at every flush (wall-clock interval) and at close, so
-        the per-block costs of encoding are paid per thousand samples, not per block of a few
-        (a killed run still loses at most the flush interval)."""
+        """Buffer the block.  The buffer is encoded and added to the open chunk once
+        ``buffer_samples`` samples wait (by the writer thread unless ``threaded`` is off), at
+        every flush (wall-clock interval) and at close, so the per-block costs of encoding are
+        paid per thousand samples, not per block of a few (a killed run still loses at most
+        the flush interval).  Raises LogWriteError once writing the file has failed."""
         if len(block) == 0 or self._writer is None or self._closed:
             return
-        with self._lock:
-            due = self._pending.add(block)
-        if due:
-            self._write_pending()
+        self._raise_worker_error()
+        due = self._pending.add(block)
+        if not self.threaded or self._pending.n >= self._max_pending:
+            if due:  # no writer thread, or it lags far behind: write on this thread
+                self._write_pending()
+        elif due:
+            self._worker.kick()
+
+    def _raise_worker_error(self) -> None:
+        w = self._worker
+        if w is not None and w.error is not None:
+            raise w.error
+
+    def _failed(self, e: OSError) -> LogWriteError:
+        t = "nothing yet" if not math.isfinite(self._t_flushed) else \
+            f"up to t = {self._t_flushed:.6g} s"
+        return LogWriteError(f"{self.path}: writing failed ({e.strerror or e}); the file keeps "
+                             f"the {self.n_flushed} samples flushed before ({t})")
 
     def _write_pending(self) -> None:
         with self._lock:
             block, n = self._pending.peek()
             if block is None or self._writer is None:
                 return
-            self._write_block(block)
+            try:
+                self._write_block(block)
+            except OSError as e:
+                raise self._failed(e) from e
             self._pending.drop(n)
 
+    def _templates(self, n: int):
+        """(frozen templates, layout) for blocks of n nodes (built once; RunMeta's n_nodes is
+        not trusted to match the blocks)."""
+        got = self._tpls.get(n)
+        if got is None:
+            tpl, lay = build_templates(n, self._ch)
+            got = self._tpls[n] = (tpl.freeze(), lay)
+        return got
+
+    def _rows(self, block: SampleBlock, ns: np.ndarray, rgba: np.ndarray, node_t: np.ndarray):
+        """The encoder's inputs: (float64 row bytes, point bytes), int and float columns."""
+        k, n = block.r.shape[0], block.r.shape[1]
+        lay = self._templates(n)[1]
+        f = np.empty((k, lay.width))
+
+        def put(name, x):
+            o, w = lay[name]
+            f[:, o // 8:(o + w) // 8] = np.asarray(x, float).reshape(k, -1)
+
+        for name in ("t", "r", "v", "tension", "vehicle_pos", "vehicle_vel", "vehicle_heading",
+                     "body_radius", "body_depth", "top_tension", "lag_angle", "convergence"):
+            put(name, getattr(block, name))
+        put("q_vehicle", S.heading_quats(block.vehicle_heading))
+        vb = block.v[:, 0]
+        moving = vb[:, 0] ** 2 + vb[:, 2] ** 2 > 1e-12
+        hb = np.where(moving, np.arctan2(-vb[:, 2], vb[:, 0]), block.vehicle_heading)
+        put("body_pos", block.r[:, 0])
+        put("q_body", S.heading_quats(hb))
+        pts = np.empty((k, n), dtype=S._POINT_DTYPE)
+        pts["x"], pts["y"], pts["z"] = block.r[..., 0], block.r[..., 1], block.r[..., 2]
+        pts["tension"] = node_t
+        pts["rgba"] = rgba
+        ints = np.empty((k, 4), dtype=np.int64)
+        ints[:, _I_NS] = ns
+        ints[:, _I_SEC] = ns // 1_000_000_000
+        ints[:, _I_NSEC] = ns % 1_000_000_000
+        ints[:, _I_LEG] = block.leg
+        lag, h = np.asarray(block.lag_angle, float), np.asarray(block.vehicle_heading, float)
+        fl = np.column_stack([block.body_radius, block.body_depth, block.top_tension, lag,
+                              np.degrees(lag), block.convergence, block.vehicle_pos,
+                              block.vehicle_vel, h, np.degrees(h)])
+        return (f.view(np.uint8), pts.view(np.uint8).reshape(k, -1)), ints, fl
+
     def _write_block(self, block: SampleBlock) -> None:
-        k = len(block)
         # Encode everything first (interruptible: nothing touched yet), whole block at once.
         ns = ns_of(block.t)
         node_t = S.node_tension(block.tension)
         if self.tension_scale is None:
             self.tension_scale = S.nice_scale(1.25 * float(np.nanmax(block.tension)))
         rgba = S.tension_rgba(node_t, self.tension_scale)
-        ts = S.timestamp_fields(ns)
-        per_sample = [
-            (self._ch_state, S.cable_states(block)),
-            (self._ch_series, S.series_jsons(block, ns)),
-            (self._ch_vehicle, S.vehicle_jsons(block, ns)),
-            (self._ch_points, S.point_clouds_block(ts, block.r, node_t, rgba, WORLD)),
-        ]
-        vb = block.v[:, 0]
-        moving = vb[:, 0] ** 2 + vb[:, 2] ** 2 > 1e-12
-        hb = np.where(moving, np.arctan2(-vb[:, 2], vb[:, 0]), block.vehicle_heading)
-        tf_v = S.frame_transforms_block(ts, WORLD, VEHICLE, block.vehicle_pos,
-                                        S.heading_quats(block.vehicle_heading))
-        tf_b = S.frame_transforms_block(ts, WORLD, BODY, block.r[:, 0], S.heading_quats(hb))
+        srcs, ints, fl = self._rows(block, ns, rgba, node_t)
+        tpl = self._templates(block.r.shape[1])[0]
+        buf, ch, off, lt = tpl.encode(srcs, ints, fl, _I_NS, self._out_buf)
+        self._out_buf = buf.base if buf.base is not None else buf
+        parts, n_scene = [buf.tobytes()], 0
         # the cable line (JSON, costly) only every scene_interval_s of simulated time
         last_scene = self._last_scene_t
-        scenes: dict[int, bytes] = {}
         tl = block.t.tolist()
-        for i in range(k):
+        extra_ch, extra_off, extra_lt = [], [], []
+        pos = len(parts[0])
+        for i in range(len(block)):
             if tl[i] - last_scene >= self.scene_interval_s - 1e-9:
-                scenes[i] = S.scene_update_json_fast(int(ns[i]), block.r[i], rgba[i], WORLD)
+                data = S.scene_update_json_fast(int(ns[i]), block.r[i], rgba[i], WORLD)
+                rec = _message_record(self._ch["line"], int(ns[i]), data)
+                parts.append(rec)
+                extra_ch.append(self._ch["line"])
+                extra_off.append(pos)
+                extra_lt.append(int(ns[i]))
+                pos += len(rec)
                 last_scene = tl[i]
-        cols = [d for _, d in per_sample] + [tf_v, tf_b]
-        ids = [c for c, _ in per_sample] + [self._ch_tf, self._ch_tf]
-        m = len(ids)
-        datas = list(itertools.chain.from_iterable(zip(*cols)))
-        chans = ids * k
-        times = np.repeat(ns, m).tolist()
-        for i in sorted(scenes, reverse=True):  # after the sample's points, before its /tf
-            pos = i * m + len(per_sample)
-            datas.insert(pos, scenes[i])
-            chans.insert(pos, self._ch_line)
-            times.insert(pos, int(ns[i]))
+                n_scene += 1
+        if n_scene:
+            ch = np.concatenate([ch, extra_ch])
+            off = np.concatenate([off, extra_off])
+            lt = np.concatenate([lt, extra_lt])
         with defer_sigint(), self._lock:
-            self.bytes_written += add_messages(self._writer, chans, times, datas)
+            self._writer.add_records(b"".join(parts), ch, off, lt)
+            self.bytes_written += pos
             self._last_scene_t = last_scene
             self._t_last = float(block.t[-1])
-            self.n_written += k
+            self.n_written += len(block)
             self._dirty = True
 
     def flush(self) -> None:
@@ -286,18 +355,22 @@ class McapSink:
                 self._flush_locked()
 
     def _flush_locked(self) -> None:
-        self._writer.flush()
+        try:
+            self._writer.flush()
+        except OSError as e:
+            raise self._failed(e) from e
         fsync(self._file)
         self._dirty = False
         self.n_flushed = self.n_written
+        self._t_flushed = self._t_last
 
     def close(self, status: RunStatus) -> None:
         """Finish the file (summary, indexes, footer).  Safe to call more than once, after
         open() failed, and after a KeyboardInterrupt (Ctrl-C is held back while finishing)."""
         if self._closed:
             return
-        if self._flusher is not None:
-            self._flusher.stop()
+        if self._worker is not None:
+            self._worker.stop()
         with defer_sigint(), self._lock:
             self._closed = True
             if self._writer is None:
@@ -305,15 +378,35 @@ class McapSink:
                     self._file.close()
                 return
             try:
+                failed = self._worker.error if self._worker is not None else None
+                if failed is not None:  # try to finish the file all the same, then say why
+                    try:
+                        self._write_pending()
+                        self._writer.finish()
+                    except Exception:  # noqa: BLE001 - the first failure is the one to report
+                        pass
+                    raise failed
                 self._write_pending()
+                self._writer.close_chunk()  # the status record after the last samples
                 self._writer.add_metadata("towline.status", {
                     "reason": status.reason, "message": status.message,
                     "t_end": repr(float(status.t_end)), "n_samples": str(int(status.n_samples)),
                     "n_logged": str(self.n_written),
                     "tension_scale_N": repr(float(self.tension_scale or float("nan"))),
                 })
-                self._writer.finish()
+                try:
+                    self._writer.finish()
+                except OSError as e:
+                    raise self._failed(e) from e
                 self.n_flushed = self.n_written
             finally:
                 fsync(self._file)
-                self._file.close()
+                try:
+                    self._file.close()
+                except OSError:  # a full disk: already reported by the write that failed
+                    pass
+
+
+def _message_record(channel: int, log_time: int, data: bytes) -> bytes:
+    """One MCAP Message record (opcode 5; sequence 0; publish time = log time, ns)."""
+    return struct.pack("<BQHIQQ", 5, 22 + len(data), channel, 0, log_time, log_time) + data

@@ -10,7 +10,6 @@ release are declared (decoders skip unknown fields).
 
 from __future__ import annotations
 
-import itertools
 import json
 import math
 
@@ -226,7 +225,7 @@ SERIES_SCHEMA = {
     "properties": {
         "timestamp": {"type": "object", "description": "simulation time",
                       "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}},
-        "t_s": {**_NUM, "description": "simulation time (s)"},
+        "t_s": {**_NUM, "description": "simulation time (s): the log time, exact to the ns"},
         "body_radius_m": {**_NUM, "description": "body's distance from the turn centre (m)"},
         "body_depth_m": {**_NUM, "description": "body's depth below the vehicle (m)"},
         "top_tension_N": {**_NUM, "description": "tension at the vehicle (N)"},
@@ -252,7 +251,7 @@ VEHICLE_SCHEMA = {
 def series_json(block, i: int, ns: int) -> bytes:
     lag = float(block.lag_angle[i])
     return json.dumps({
-        "timestamp": _stamp(ns), "t_s": float(block.t[i]),
+        "timestamp": _stamp(ns), "t_s": ns / 1e9,
         "body_radius_m": _num(block.body_radius[i]), "body_depth_m": _num(block.body_depth[i]),
         "top_tension_N": _num(block.top_tension[i]), "lag_angle_rad": _num(lag),
         "lag_angle_deg": _num(math.degrees(lag)), "convergence": _num(block.convergence[i]),
@@ -364,84 +363,6 @@ def nice_scale(x: float) -> float:
     return 10.0 * p
 
 
-# ---------------------------------------------------------------------------- block encoders
-# The same messages as the per-sample encoders above (byte for byte; tests check it), built for
-# a whole SampleBlock at once: fixed-layout parts of k messages are filled into one (k, L) uint8
-# array with numpy, so the Python work per sample is a few slices and concatenations.
-
-_U1 = np.uint8
-
-
-def _rows(k: int, parts: list) -> bytes:
-    """k fixed-length rows, concatenated: ``parts`` are constant bytes (the same in every row)
-    or (k, m) float arrays (written as little-endian float64, bit for bit).  Returns the k*L
-    bytes; row i is [i*L, (i+1)*L)."""
-    cols = []
-    for p in parts:
-        if isinstance(p, bytes | bytearray):
-            cols.append(np.broadcast_to(np.frombuffer(p, dtype=_U1), (k, len(p))))
-        else:
-            a = np.ascontiguousarray(np.asarray(p, dtype="<f8").reshape(k, -1))
-            cols.append(a.view(_U1))
-    return np.concatenate(cols, axis=1).tobytes() if cols else b""
-
-
-def _split(raw: bytes, k: int) -> list[bytes]:
-    if k == 0:
-        return []
-    m = len(raw) // k
-    return [raw[i * m:(i + 1) * m] for i in range(k)]
-
-
-_VARINT_CACHE: dict[int, bytes] = {}
-
-
-def _varint_c(n: int) -> bytes:
-    b = _VARINT_CACHE.get(n)
-    if b is None:
-        b = _pb.varint(n)
-        if len(_VARINT_CACHE) < 100_000:
-            _VARINT_CACHE[n] = b
-    return b
-
-
-def timestamp_fields(t_ns: np.ndarray) -> list[bytes]:
-    """Field 1 (google.protobuf.Timestamp) of PointCloud/FrameTransform, per sample."""
-    out = []
-    for n in t_ns.tolist():
-        sec, nsec = divmod(n, 1_000_000_000)
-        body = b"\x08" + _varint_c(sec) + b"\x10" + _pb.varint(nsec)
-        out.append(b"\x0a" + _varint_c(len(body)) + body)
-    return out
-
-
-def point_clouds_block(ts: list[bytes], r: np.ndarray, node_t: np.ndarray, rgba: np.ndarray,
-                       frame_id: str = "world") -> list[bytes]:
-    """:func:`point_clouds` with the timestamp fields already encoded (``ts``)."""
-    k, n, _ = r.shape
-    pts = np.empty((k, n), dtype=_POINT_DTYPE)
-    pts["x"], pts["y"], pts["z"] = r[..., 0], r[..., 1], r[..., 2]
-    pts["tension"] = node_t
-    pts["rgba"] = rgba
-    per = n * POINT_STRIDE
-    head = (_pb.f_str(2, frame_id) + _pb.f_len(3, _IDENTITY_POSE)
-            + _pb.f_fixed32(4, POINT_STRIDE) + _POINT_FIELDS + _pb.key(6, 2) + _pb.varint(per))
-    raw = _split(pts.tobytes(), k)
-    return [a + head + b for a, b in zip(ts, raw)]
-
-
-def frame_transforms_block(ts: list[bytes], parent: str, child: str, trans: np.ndarray,
-                           quat: np.ndarray) -> list[bytes]:
-    """:func:`frame_transform` for k samples: trans (k, 3) m, quat (k, 4) (x, y, z, w)."""
-    k = len(ts)
-    head = _pb.f_str(2, parent) + _pb.f_str(3, child)
-    tr, q = np.asarray(trans, float), np.asarray(quat, float)
-    tail = _split(_rows(k, [
-        b"\x22\x1b\x09", tr[:, 0], b"\x11", tr[:, 1], b"\x19", tr[:, 2],
-        b"\x2a\x24\x09", q[:, 0], b"\x11", q[:, 1], b"\x19", q[:, 2], b"\x21", q[:, 3]]), k)
-    return [a + head + b for a, b in zip(ts, tail)]
-
-
 def heading_quats(h: np.ndarray) -> np.ndarray:
     """:func:`heading_quat` for an array of headings (rad): (k, 4) (x, y, z, w)."""
     h = np.asarray(h, float)
@@ -449,74 +370,6 @@ def heading_quats(h: np.ndarray) -> np.ndarray:
     q[:, 1] = np.sin(0.5 * h)
     q[:, 3] = np.cos(0.5 * h)
     return q
-
-
-def cable_states(block) -> list[bytes]:
-    """:func:`cable_state` for every sample of a block (bit-exact float64)."""
-    k, n = block.r.shape[0], block.r.shape[1]
-    p = _pb
-
-    def lenkey(num: int, nbytes: int) -> bytes:
-        return p.key(num, 2) + p.varint(nbytes)
-
-    raw = _rows(k, [
-        b"\x09", block.t, p.f_varint(2, n),
-        lenkey(3, 24 * n), block.r, lenkey(4, 24 * n), block.v,
-        lenkey(5, 8 * (n - 1)), block.tension,
-        lenkey(6, 24), block.vehicle_pos, lenkey(7, 24), block.vehicle_vel,
-        b"\x41", block.vehicle_heading, b"\x49", block.body_radius, b"\x51", block.body_depth,
-        b"\x59", block.top_tension, b"\x61", block.lag_angle, b"\x69", block.convergence,
-    ])
-    legs = [b"\x70" + _varint_c(int(x)) for x in np.asarray(block.leg).tolist()]
-    return [a + b for a, b in zip(_split(raw, k), legs)]
-
-
-def _sec_nsec(t_ns: np.ndarray) -> tuple[list[int], list[int]]:
-    t = np.asarray(t_ns, dtype=np.int64)
-    return (t // 1_000_000_000).tolist(), (t % 1_000_000_000).tolist()
-
-
-def _fill_g(tpl: str, cols: list, k: int) -> list[bytes]:
-    """Like :func:`_fill` with float fields formatted by the template (%.9g, C speed); the
-    non-finite ones come out as nan/inf and are turned into JSON null afterwards (no key of
-    these messages contains 'nan' or 'inf')."""
-    if k == 0:
-        return []
-    vals = tuple(itertools.chain.from_iterable(zip(*cols)))
-    text = ((tpl + "\n") * k % vals)
-    if "nan" in text or "inf" in text:
-        text = text.replace("-inf", "null").replace("inf", "null").replace("nan", "null")
-    return text.encode().split(b"\n")[:k]
-
-
-_SERIES_TPL_G = ('{"timestamp":{"sec":%d,"nsec":%d},"t_s":%s,"body_radius_m":%.9g,'
-                 '"body_depth_m":%.9g,"top_tension_N":%.9g,"lag_angle_rad":%.9g,'
-                 '"lag_angle_deg":%.9g,"convergence":%.9g,"leg":%d}')
-_VEHICLE_TPL_G = ('{"timestamp":{"sec":%d,"nsec":%d},"x_m":%.9g,"y_m":%.9g,"z_m":%.9g,'
-                  '"vx_m_s":%.9g,"vy_m_s":%.9g,"vz_m_s":%.9g,"heading_rad":%.9g,'
-                  '"heading_deg":%.9g}')
-
-
-def series_jsons(block, t_ns: np.ndarray) -> list[bytes]:
-    """:func:`series_json` for every sample of a block (the same JSON values)."""
-    lag = np.asarray(block.lag_angle, float)
-    sec, nsec = _sec_nsec(t_ns)
-    cols = [sec, nsec, list(map(repr, np.asarray(block.t, float).tolist()))]
-    cols += [np.asarray(c, float).tolist() for c in (
-        block.body_radius, block.body_depth, block.top_tension, lag, np.degrees(lag),
-        block.convergence)]
-    cols.append(np.asarray(block.leg).astype(np.int64).tolist())
-    return _fill_g(_SERIES_TPL_G, cols, len(sec))
-
-
-def vehicle_jsons(block, t_ns: np.ndarray) -> list[bytes]:
-    """:func:`vehicle_json` for every sample of a block (the same JSON values)."""
-    h = np.asarray(block.vehicle_heading, float)
-    sec, nsec = _sec_nsec(t_ns)
-    cols = [sec, nsec] + [block.vehicle_pos[:, j].tolist() for j in range(3)]
-    cols += [block.vehicle_vel[:, j].tolist() for j in range(3)] + [h.tolist(),
-                                                                    np.degrees(h).tolist()]
-    return _fill_g(_VEHICLE_TPL_G, cols, len(sec))
 
 
 _COLOUR_STR = [repr(round(c / 255, 4)) for c in range(256)]

@@ -1,6 +1,7 @@
-"""The block encoders of logs/schemas.py (whole SampleBlocks at once, for speed) give exactly the
-messages of the per-sample reference encoders: the same bytes for protobuf, the same JSON values
-for the series and the SceneUpdate."""
+"""The compiled block encoder (logs/_encode.py, used by the MCAP sink) gives exactly the
+messages of the per-sample reference encoders of logs/schemas.py: the same bytes for protobuf,
+the same JSON values (and, for numbers, the same text as printf's %.9g) for the series; the
+fast SceneUpdate gives the reference's JSON value."""
 
 from __future__ import annotations
 
@@ -8,10 +9,16 @@ import json
 import math
 
 import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from logs import schemas as S
-from logs.mcap_sink import ns_of
+from logs._encode import g_texts
+from logs.mcap_sink import _I_NS, BODY, VEHICLE, McapSink, ns_of
 from logs.synthetic import synthetic_blocks
+
+CH = {"state": 1, "series": 2, "vehicle": 3, "points": 4, "line": 5, "tf": 300}
 
 
 def _block():
@@ -22,40 +29,99 @@ def _block():
     b.leg[7] = -1
     b.leg[8] = 300
     b.t[:] = b.t + 1.23456789e-3
+    b.t[0] = 0.0
     return b
 
 
-def test_block_protobuf_encoders_equal_per_sample_ones():
-    b = _block()
+def _encoded(b):
+    """Every message of the block from the compiled encoder: list of (channel, log time, data)."""
+    sink = McapSink("unused.mcap")
+    sink._ch = CH
+    sink._tpls = {}
     ns = ns_of(b.t)
-    ts = S.timestamp_fields(ns)
-    states = S.cable_states(b)
     node_t = S.node_tension(b.tension)
     rgba = S.tension_rgba(node_t, 1000.0)
-    clouds = S.point_clouds_block(ts, b.r, node_t, rgba)
-    ref_clouds = S.point_clouds(ns, b.r, node_t, rgba)
-    tfs = S.frame_transforms_block(ts, "world", "vehicle", b.vehicle_pos,
-                                   S.heading_quats(b.vehicle_heading))
+    srcs, ints, fl = sink._rows(b, ns, rgba, node_t)
+    tpl = sink._templates(b.r.shape[1])[0]
+    buf, ch, off, lt = tpl.encode(srcs, ints, fl, _I_NS)
+    raw = buf.tobytes()
+    ends = np.r_[off[1:], len(raw)]
+    out = []
+    for c, o, e, t in zip(ch.tolist(), off.tolist(), ends.tolist(), lt.tolist()):
+        rec = raw[o:e]
+        assert rec[0] == 5  # Message opcode
+        assert int.from_bytes(rec[1:9], "little") == len(rec) - 9
+        assert int.from_bytes(rec[9:11], "little") == c
+        assert int.from_bytes(rec[15:23], "little") == t == int.from_bytes(rec[23:31], "little")
+        out.append((c, t, rec[31:]))
+    return out, ns, node_t, rgba
+
+
+def test_compiled_encoder_equals_per_sample_encoders():
+    b = _block()
+    msgs, ns, node_t, rgba = _encoded(b)
+    assert len(msgs) == 6 * len(b)
+    clouds = S.point_clouds(ns, b.r, node_t, rgba)
+    vb = b.v[:, 0]
     for i in range(len(b)):
-        assert states[i] == S.cable_state(b, i)
-        assert clouds[i] == ref_clouds[i]
-        assert tfs[i] == S.frame_transform(int(ns[i]), "world", "vehicle", b.vehicle_pos[i],
+        n = int(ns[i])
+        state, ser, veh, pc, tfv, tfb = msgs[6 * i:6 * i + 6]
+        assert [m[0] for m in msgs[6 * i:6 * i + 6]] == [1, 2, 3, 4, 300, 300]
+        assert all(m[1] == n for m in msgs[6 * i:6 * i + 6])
+        assert state[2] == S.cable_state(b, i)
+        assert pc[2] == clouds[i]
+        assert tfv[2] == S.frame_transform(n, "world", VEHICLE, b.vehicle_pos[i],
                                            S.heading_quat(float(b.vehicle_heading[i])))
-        back = S.decode_cable_state(states[i])
+        hb = math.atan2(-vb[i, 2], vb[i, 0])
+        assert tfb[2] == S.frame_transform(n, "world", BODY, b.r[i, 0], S.heading_quat(hb))
+        back = S.decode_cable_state(state[2])
         assert back["leg"] == int(b.leg[i])
         assert np.array_equal(back["r"].view(np.uint64), b.r[i].view(np.uint64))
+        assert json.loads(ser[2]) == json.loads(S.series_json(b, i, n))
+        assert json.loads(veh[2]) == json.loads(S.vehicle_json(b, i, n))
+        assert json.loads(ser[2])["t_s"] == n / 1e9  # the log time, exact to the ns
+    assert json.loads(msgs[1][2])["t_s"] == 0  # sample 0 at t = 0
 
 
-def test_block_json_encoders_equal_per_sample_ones():
+def test_scene_update_fast_equals_reference():
     b = _block()
     ns = ns_of(b.t)
-    ser, veh = S.series_jsons(b, ns), S.vehicle_jsons(b, ns)
     rgba = S.tension_rgba(S.node_tension(b.tension), 1000.0)
     for i in range(len(b)):
         n = int(ns[i])
-        assert json.loads(ser[i]) == json.loads(S.series_json(b, i, n))
-        assert json.loads(veh[i]) == json.loads(S.vehicle_json(b, i, n))
-        assert json.loads(ser[i])["t_s"] == b.t[i]  # time exact
-        assert json.loads(ser[i])["lag_angle_rad"] is None or math.isfinite(b.lag_angle[i])
         fast = S.scene_update_json_fast(n, b.r[i], rgba[i])
         assert json.loads(fast) == json.loads(S.scene_update_json(n, b.r[i], rgba[i]))
+
+
+EDGES = [0.0, -0.0, 1.0, -1.0, 0.5, 1500.0, 1e-5, 1e-4, 9.99999999e-5, 123456789.0,
+         1234567890.0, 999999999.6, 9.9999999996, 0.1, 1 / 3, 1e9, 1e8, 1e300, 1.7976931348623157e308,
+         5e-324, 2.2250738585072014e-308, math.nan, math.inf, -math.inf]
+
+
+@pytest.mark.parametrize("x", EDGES)
+def test_g9_edges_like_printf(x):
+    (t,) = g_texts([x])
+    assert t == ("null" if not math.isfinite(x) else "%.9g" % x)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(allow_nan=True, allow_infinity=True))
+def test_g9_is_valid_json_within_half_a_digit(x):
+    (t,) = g_texts([x])
+    if not math.isfinite(x):
+        assert t == "null"
+        return
+    y = json.loads(t)
+    # 9 significant digits: within half a unit of the 9th digit (plus the scaling's rounding)
+    assert abs(y - x) <= 0.5e-8 * abs(x) * (1 + 1e-12) or y == x
+    assert t == "%.9g" % x or abs(y - float("%.9g" % x)) <= 1e-8 * abs(x)
+
+
+def test_g9_matches_printf_on_many_values():
+    rng = np.random.default_rng(0)
+    v = rng.standard_normal(20000) * 10.0 ** rng.integers(-30, 30, 20000)
+    got = g_texts(v)
+    want = ["%.9g" % x for x in v.tolist()]
+    # the digits come from one rounded float, so a decimal tie may round the other way; none
+    # happens in 20000 random values (a wrong formatter differs on most)
+    assert sum(a != b for a, b in zip(got, want)) == 0
