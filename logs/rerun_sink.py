@@ -3,20 +3,36 @@ goes (Rerun's file sink streams; a flusher thread pushes the batcher out every i
 killed run leaves a readable, footer-less .rrd; close() writes the footer).
 
 Entities (timeline ``sim_time``, a duration in s):
-  world/cable            LineStrips3D, one 2-point strip per segment, coloured by tension
-  world/body, world/vehicle          Points3D, current position
+  world/cable            LineStrips3D, one 2-point strip per segment, coloured by tension (every
+                         sample, or at most once per ``cable_interval_s`` of simulation time and
+                         at the last sample)
+  world/body             Points3D, the body's current position
   world/body/trail, world/vehicle/trail  LineStrips3D, the path so far (decimated to
                                       ``trail_points``, refreshed every ``trail_every`` samples
                                       and at least ``trail_interval_s`` of simulation time apart,
                                       and once more at the end)
-  vehicle_frame/cable    the cable in the vehicle frame (x forward, y up, z starboard)
-  vehicle_frame/steady   static: the steady solution's shape (RunMeta.steady_overlay)
-  plots/...              Scalars: body radius, depth, top tension, lag angle, convergence,
-                         vehicle x, y, z, heading
+  world/vehicle_frame    Transform3D, every sample: the vehicle frame (x forward, y up,
+                         z starboard) in the inertial frame, translation = vehicle position,
+                         rotation = heading h about +y, quaternion (0, sin h/2, 0, cos h/2);
+                         static TransformAxes3D (the frame's axes)
+  world/vehicle_frame/vehicle  static Points3D at the frame's origin: the vehicle
+  world/vehicle_frame/steady   static: the steady solution's shape in the vehicle frame
+                         (RunMeta.steady_overlay); it rides with the vehicle in the inertial view
+  plots/body, plots/tension, plots/convergence, plots/vehicle
+                         Scalars, one series per scalar of a row (see PLOTS): body radius,
+                         depth, lag angle; top tension; convergence; vehicle x, y, z, heading
+
+The vehicle-frame view is a Spatial3DView whose origin is ``world/vehicle_frame``: Rerun shows
+every entity of a view relative to its origin's frame through the transform tree, so the world
+cable is drawn once and seen from the vehicle without a second copy of its geometry.
+
+Arrow arrays are built here from numpy (zero-copy where the layout allows) and handed to
+``rr.send_columns`` whole: Rerun's own numpy path converts strips one at a time in Python.
 """
 
 from __future__ import annotations
 
+import functools
 import os
 import threading
 from pathlib import Path
@@ -29,19 +45,25 @@ from . import schemas as S
 from ._safe import BlockBuffer, Flusher, defer_sigint
 
 TIMELINE = "sim_time"
+VEHICLE_FRAME = "world/vehicle_frame"
 
-# entity -> (SampleBlock field or callable, legend name with unit)
+# entity -> its series, each (SampleBlock field or derived key, legend name with unit, RGB).
+# One entity per plot view, one scalar per series in each row: Rerun pays per row and entity
+# (a row id, a time, offsets), so 4 entities of 1 to 4 scalars cost far less than 9 of 1.
 PLOTS = {
-    "plots/body/radius": ("body_radius", "body radius (m)"),
-    "plots/body/depth": ("body_depth", "body depth (m)"),
-    "plots/tension/top": ("top_tension", "top tension (N)"),
-    "plots/body/lag_angle": ("lag_angle_deg", "lag angle (deg)"),
-    "plots/convergence": ("convergence", "convergence (-)"),
-    "plots/vehicle/x": ("vehicle_x", "vehicle x (m)"),
-    "plots/vehicle/y": ("vehicle_y", "vehicle y (m)"),
-    "plots/vehicle/z": ("vehicle_z", "vehicle z (m)"),
-    "plots/vehicle/heading": ("heading_deg", "vehicle heading (deg)"),
+    "plots/body": (("body_radius", "body radius (m)", (255, 170, 0)),
+                   ("body_depth", "body depth (m)", (80, 160, 255)),
+                   ("lag_angle_deg", "lag angle (deg)", (100, 220, 100))),
+    "plots/tension": (("top_tension", "top tension (N)", (230, 60, 60)),),
+    "plots/convergence": (("convergence", "convergence (-)", (220, 220, 220)),),
+    "plots/vehicle": (("vehicle_x", "vehicle x (m)", (230, 80, 80)),
+                      ("vehicle_y", "vehicle y (m)", (100, 220, 100)),
+                      ("vehicle_z", "vehicle z (m)", (80, 160, 255)),
+                      ("heading_deg", "vehicle heading (deg)", (240, 220, 60))),
 }
+
+_EPS_T = 1e-9  # s, slack on the simulation-time intervals (output times carry rounding)
+_LUT_STEPS = 4096  # colour table steps over 0..tension_scale
 
 
 def _series(block: SampleBlock, key: str) -> np.ndarray:
@@ -66,10 +88,81 @@ def to_vehicle_frame(r: np.ndarray, pos: np.ndarray, h: np.ndarray) -> np.ndarra
     return out
 
 
+def vehicle_quaternion(h: np.ndarray) -> np.ndarray:
+    """(k, 4) float32 xyzw: the rotation by h (rad) about +y, which takes the vehicle frame's
+    axes (x forward, y up, z starboard) to (cos h, 0, -sin h), (0, 1, 0), (sin h, 0, cos h)."""
+    h = np.asarray(h, dtype=float)
+    q = np.zeros((len(h), 4), dtype=np.float32)
+    q[:, 1] = np.sin(0.5 * h)
+    q[:, 3] = np.cos(0.5 * h)
+    return q
+
+
 def rr_time_column(t: np.ndarray):
     import rerun as rr
 
     return rr.TimeColumn(TIMELINE, duration=np.asarray(t, dtype=float))
+
+
+# ------------------------------------------------------------------ Arrow arrays, built whole
+
+class _Col:
+    """One component column, ready for ``rr.send_columns`` (the ComponentColumn interface: a
+    descriptor and a list array with one entry per row)."""
+
+    __slots__ = ("_descr", "_array")
+
+    def __init__(self, descr, array):
+        self._descr = descr
+        self._array = array
+
+    def component_descriptor(self):
+        return self._descr
+
+    def as_arrow_array(self):
+        return self._array
+
+
+@functools.lru_cache(maxsize=32)
+def _offsets(n: int, step: int):
+    """int32 Arrow array 0, step, ..., n*step (list offsets of n equal rows), cached: the block
+    sizes repeat."""
+    import pyarrow as pa
+
+    return pa.array(np.arange(0, n * step + 1, step, dtype=np.int32))
+
+
+def _values(x: np.ndarray):
+    """Contiguous numpy -> flat Arrow array over the same memory (no copy)."""
+    import pyarrow as pa
+
+    x = np.ascontiguousarray(x)
+    typ = {np.dtype(np.float32): pa.float32(), np.dtype(np.float64): pa.float64(),
+           np.dtype(np.uint32): pa.uint32()}[x.dtype]
+    return pa.Array.from_buffers(typ, x.size, [None, pa.py_buffer(x)])
+
+
+def _vec(x: np.ndarray, dtype):
+    """(m, d) array -> Arrow FixedSizeList<float32, d> of ``dtype`` (a Rerun component type)."""
+    import pyarrow as pa
+
+    return pa.FixedSizeListArray.from_arrays(_values(np.asarray(x, dtype=np.float32)),
+                                             type=dtype)
+
+
+def _rows(inner, k: int, per_row: int):
+    """``inner`` (k * per_row entries) as k rows of per_row entries each."""
+    import pyarrow as pa
+
+    return pa.ListArray.from_arrays(_offsets(k, per_row), inner)
+
+
+def _time(t: np.ndarray):
+    """Times (s) -> the Arrow duration[ns] array of a sim_time column."""
+    import pyarrow as pa
+
+    ns = (np.asarray(t, dtype=float) * 1e9).astype("timedelta64[ns]")
+    return pa.array(ns, pa.duration("ns"))
 
 
 def _segments(r: np.ndarray):
@@ -77,16 +170,17 @@ def _segments(r: np.ndarray):
     Arrow LineStrip3D array (Rerun's numpy path computes the offsets in a Python loop)."""
     import pyarrow as pa
     import rerun as rr
+    from numpy.lib.stride_tricks import as_strided
 
     k, n, _ = r.shape
     m = k * (n - 1)
-    pts = np.empty((k, n - 1, 2, 3), dtype=np.float32)
-    pts[:, :, 0] = r[:, :-1]
-    pts[:, :, 1] = r[:, 1:]
+    # (k, n-1, 2, 3) read-only view: [i, j, 0] is node j, [i, j, 1] node j+1; one cast copies
+    s0, s1, s2 = r.strides
+    pts = as_strided(r, shape=(k, n - 1, 2, 3), strides=(s0, s1, s1, s2),
+                     writeable=False).astype(np.float32)
     dtype = rr.components.LineStrip3DBatch._ARROW_DATATYPE
-    inner = pa.FixedSizeListArray.from_arrays(pa.array(pts.reshape(-1)), type=dtype.value_type)
-    offsets = pa.array(np.arange(0, 2 * m + 1, 2, dtype=np.int32))
-    return pa.ListArray.from_arrays(offsets, inner, type=dtype)
+    inner = _vec(pts.reshape(-1, 3), dtype.value_type)
+    return pa.ListArray.from_arrays(_offsets(m, 2), inner, type=dtype)
 
 
 def _strips(strips: list[np.ndarray]):
@@ -98,8 +192,49 @@ def _strips(strips: list[np.ndarray]):
     dtype = rr.components.LineStrip3DBatch._ARROW_DATATYPE
     pts = np.concatenate([np.asarray(x, dtype=np.float32).reshape(-1, 3) for x in strips])
     offsets = np.concatenate([[0], np.cumsum([len(x) for x in strips])]).astype(np.int32)
-    inner = pa.FixedSizeListArray.from_arrays(pa.array(pts.reshape(-1)), type=dtype.value_type)
+    inner = _vec(pts, dtype.value_type)
     return pa.ListArray.from_arrays(pa.array(offsets), inner, type=dtype)
+
+
+def color_table(scale_n: float) -> np.ndarray:
+    """Packed Rerun colours (uint32 0xRRGGBBAA) of S.tension_rgba at _LUT_STEPS + 1 tensions
+    evenly spaced over 0..scale_n (N): a table lookup per segment instead of three np.interp
+    passes (within one step of 8 bits of the exact ramp)."""
+    rgba = S.tension_rgba(np.linspace(0.0, scale_n, _LUT_STEPS + 1), scale_n).astype(np.uint32)
+    return (rgba[:, 0] << 24) | (rgba[:, 1] << 16) | (rgba[:, 2] << 8) | rgba[:, 3]
+
+
+def tension_colors(tension: np.ndarray, lut: np.ndarray, scale_n: float) -> np.ndarray:
+    """Packed colours (uint32, tension.shape) for tensions in N; NaN is slack (the dark end)."""
+    x = np.nan_to_num(tension * (_LUT_STEPS / scale_n), nan=0.0, posinf=_LUT_STEPS,
+                      neginf=0.0)
+    np.clip(x, 0.0, _LUT_STEPS, out=x)
+    return lut[np.rint(x).astype(np.intp)]
+
+
+class _History:
+    """The body's and the vehicle's path so far, in arrays that grow by doubling (appending a
+    block copies that block only)."""
+
+    def __init__(self):
+        self.n = 0
+        self.t = np.empty(0)
+        self.body = np.empty((0, 3))
+        self.veh = np.empty((0, 3))
+
+    def add(self, t, body, veh) -> None:
+        k = len(t)
+        if self.n + k > len(self.t):
+            cap = max(1024, 2 * (self.n + k))
+            for name in ("t", "body", "veh"):
+                old = getattr(self, name)
+                new = np.empty((cap,) + old.shape[1:])
+                new[:self.n] = old[:self.n]
+                setattr(self, name, new)
+        self.t[self.n:self.n + k] = t
+        self.body[self.n:self.n + k] = body
+        self.veh[self.n:self.n + k] = veh
+        self.n += k
 
 
 def blueprint():
@@ -113,7 +248,10 @@ def blueprint():
     )
     views = rrb.Vertical(
         rrb.Spatial3DView(origin="world", name="Cable, body and vehicle (inertial frame)"),
-        rrb.Spatial3DView(origin="vehicle_frame",
+        # the origin's frame is the view's reference frame: the world cable, body and vehicle
+        # are shown relative to the vehicle through the logged transform
+        rrb.Spatial3DView(origin=VEHICLE_FRAME,
+                          contents=["+ /world/cable", "+ /world/body", f"+ /{VEHICLE_FRAME}/**"],
                           name="Cable in the vehicle frame, steady solution overlaid"),
     )
     return rrb.Blueprint(rrb.Horizontal(views, plots, column_shares=[3, 2]),
@@ -121,15 +259,26 @@ def blueprint():
 
 
 class RerunSink:
-    """Writes one run to ``path`` (.rrd)."""
+    """Writes one run to ``path`` (.rrd).
+
+    cable_interval_s: when > 0, the cable strips (most of the recording's bytes and of its
+    cost) go out only at the first sample of each slot of this much simulation time (s), i.e.
+    when floor(t / cable_interval_s) changes, and at the last sample; 0 = every sample.
+    Everything else (the body point, the vehicle frame, the plots) has every sample."""
 
     def __init__(self, path: str | os.PathLike, *, flush_interval_s: float = 2.0,
                  tension_scale: float | None = None, trail_interval_s: float = 1.0,
                  trail_every: int = 20, trail_points: int = 500, application_id: str = "towline",
-                 recording_id: str | None = None, buffer_samples: int = 2000):
+                 recording_id: str | None = None, buffer_samples: int = 2000,
+                 cable_interval_s: float = 0.0):
         self.path = Path(path)
         self.flush_interval_s = float(flush_interval_s)
         self.tension_scale = tension_scale
+        self.cable_interval_s = float(cable_interval_s)
+        if not np.isfinite(self.cable_interval_s) or self.cable_interval_s < 0:
+            from towline.errors import InputError
+
+            raise InputError("cable_interval_s", cable_interval_s, "a time >= 0 s")
         self.trail_interval_s = float(trail_interval_s)
         self.trail_points = int(trail_points)
         # a refresh re-sends the whole decimated path (up to 2 x trail_points points): doing it
@@ -143,10 +292,11 @@ class RerunSink:
         self._flusher: Flusher | None = None
         self._closed = False
         self._dirty = False
-        self._hist_t: list[np.ndarray] = []
-        self._hist_body: list[np.ndarray] = []
-        self._hist_veh: list[np.ndarray] = []
+        self._hist = _History()
         self._last_trail_t = -np.inf
+        self._last_cable_t = -np.inf  # s, the last sample seen (for its cable slot)
+        self._cable_tail: SampleBlock | None = None  # last sample, if its cable was skipped
+        self._lut: np.ndarray | None = None
         self.buffer_samples = max(1, int(buffer_samples))
         self._pending = BlockBuffer(self.buffer_samples)
         self.n_written = 0
@@ -163,16 +313,19 @@ class RerunSink:
             self._rec = rec
             rec.send_recording_name(meta.scenario_name or "towline run")
             rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Y_UP, static=True)
-            rec.log("vehicle_frame", rr.ViewCoordinates.RIGHT_HAND_Y_UP, static=True)
-            rec.log("vehicle_frame/origin", rr.Points3D([[0.0, 0.0, 0.0]], radii=[2.0],
-                                                        colors=[[255, 255, 255]]), static=True)
+            # the vehicle rides on the vehicle frame's transform: a static point at its origin
+            rec.log(VEHICLE_FRAME, rr.TransformAxes3D(20.0), static=True)
+            rec.log(f"{VEHICLE_FRAME}/vehicle", rr.Points3D([[0.0, 0.0, 0.0]],
+                                                            colors=[[120, 200, 255]],
+                                                            labels=["vehicle"]), static=True)
             if meta.steady_overlay is not None:
                 ov = np.asarray(meta.steady_overlay, dtype=float)
-                rec.log("vehicle_frame/steady",
+                rec.log(f"{VEHICLE_FRAME}/steady",
                         rr.LineStrips3D([ov], colors=[[255, 0, 255]], radii=[-2.0],
                                         labels=["steady solution"]), static=True)
-            for ent, (_, name) in PLOTS.items():
-                rec.log(ent, rr.SeriesLines(names=name), static=True)
+            for ent, series in PLOTS.items():
+                rec.log(ent, rr.SeriesLines(names=[nm for _, nm, _ in series],
+                                            colors=[c for _, _, c in series]), static=True)
             info = (f"towline {meta.version}\nscenario: {meta.scenario_name or '(unnamed)'}\n"
                     f"nodes: {meta.n_nodes}\nsolver: {meta.solver}\n"
                     f"model options: {meta.model_options}")
@@ -183,7 +336,7 @@ class RerunSink:
     def write(self, block: SampleBlock) -> None:
         """Buffer the block; whole columns go out once ``buffer_samples`` samples are waiting,
         at the flusher's interval (wall clock) and at close, so that a simulator handing over
-        small blocks costs a few send_columns calls per thousand samples, not 16 per block."""
+        small blocks costs a few send_columns calls per thousand samples, not 14 per block."""
         k = len(block)
         if k == 0 or self._rec is None or self._closed:
             return
@@ -197,94 +350,135 @@ class RerunSink:
             block, n_blocks = self._pending.peek()
             if block is None or self._rec is None:
                 return
-            sends, trail_state = self._encode(block)  # interruptible: nothing touched yet
+            sends, state = self._encode(block)  # interruptible: nothing touched yet
             with defer_sigint():
-                rec = self._rec
-                times = [rr_time_column(block.t)]
-                for ent, cols in sends:
-                    rec.send_columns(ent, indexes=times, columns=cols)
-                trail = self._commit_trails(block, trail_state)
-                self._send_trail(rec, trail)
+                self._send(sends)
+                trail = self._commit(block, state)
+                self._send_trail(trail)
                 self._pending.drop(n_blocks)
                 self.n_written += len(block)
                 self._dirty = True
 
+    def _send(self, sends) -> None:
+        rec = self._rec
+        for ent, t, cols in sends:
+            rec.send_columns(ent, indexes=[_TimeIndex(t)], columns=cols)
+
     def _encode(self, block: SampleBlock):
+        """The columns to send for ``block`` and the state to commit after (no state changed)."""
         import rerun as rr
 
         k = len(block)
-        n = block.r.shape[1]
-        ns = n - 1
         if self.tension_scale is None:
             self.tension_scale = S.nice_scale(1.25 * float(np.nanmax(block.tension)))
-        rgba = S.tension_rgba(block.tension, self.tension_scale).reshape(k * ns, 4)
-        rv = to_vehicle_frame(block.r, block.vehicle_pos, block.vehicle_heading)
-        lengths = np.full(k, ns)
-        sends = [
-            ("world/cable", rr.LineStrips3D.columns(
-                strips=_segments(block.r), colors=rgba).partition(lengths)),
-            ("vehicle_frame/cable",
-             rr.LineStrips3D.columns(strips=_segments(rv), colors=rgba).partition(lengths)),
-            ("world/body", rr.Points3D.columns(positions=block.r[:, 0])),
-            ("world/vehicle", rr.Points3D.columns(positions=block.vehicle_pos)),
-            ("vehicle_frame/body", rr.Points3D.columns(positions=rv[:, 0])),
+        t = _time(block.t)
+        sel, last_cable = self._due_cable(block.t)
+        sends = []
+        if sel is None or len(sel):
+            sends.append(self._cable_send(block, sel, t))
+        pos3 = rr.components.Position3DBatch._ARROW_DATATYPE
+        sends += [
+            ("world/body", t, [_Col(rr.Points3D.descriptor_positions(),
+                                    _rows(_vec(block.r[:, 0], pos3), k, 1))]),
+            (VEHICLE_FRAME, t, [
+                _Col(rr.Transform3D.descriptor_translation(), _rows(_vec(
+                    block.vehicle_pos, rr.components.Translation3DBatch._ARROW_DATATYPE), k, 1)),
+                _Col(rr.Transform3D.descriptor_quaternion(), _rows(_vec(
+                    vehicle_quaternion(block.vehicle_heading),
+                    rr.components.RotationQuatBatch._ARROW_DATATYPE), k, 1))]),
         ]
-        for ent, (key, _) in PLOTS.items():
-            sends.append((ent, rr.Scalars.columns(scalars=_series(block, key))))
-        return sends, self._due_trails(block)
+        sc = rr.Scalars.descriptor_scalars()
+        for ent, series in PLOTS.items():
+            vals = np.empty((k, len(series)))
+            for j, (key, _, _) in enumerate(series):
+                vals[:, j] = _series(block, key)
+            sends.append((ent, t, [_Col(sc, _rows(_values(vals.reshape(-1)), k, len(series)))]))
+        tail = None
+        if sel is not None and (len(sel) == 0 or sel[-1] != k - 1):
+            tail = _take(block, [k - 1])
+        return sends, (self._due_trails(block), last_cable, tail)
 
-    @staticmethod
-    def _send_trail(rec, trail) -> None:
+    def _cable_send(self, block: SampleBlock, sel, t):
         import rerun as rr
 
-        if trail is None:
-            return
-        tt, body, veh, _ = trail
-        tcol = [rr.TimeColumn(TIMELINE, duration=tt)]
-        rec.send_columns("world/body/trail", indexes=tcol, columns=rr.LineStrips3D.columns(
-            strips=_strips(body), colors=np.tile([[255, 170, 0, 255]], (len(body), 1))))
-        rec.send_columns("world/vehicle/trail", indexes=tcol, columns=rr.LineStrips3D.columns(
-            strips=_strips(veh), colors=np.tile([[120, 200, 255, 255]], (len(veh), 1))))
+        r, ten = block.r, block.tension
+        if sel is not None:
+            r, ten, t = r[sel], ten[sel], _time(block.t[sel])
+        k, ns = ten.shape
+        if self._lut is None:
+            self._lut = color_table(self.tension_scale)
+        colors = _values(tension_colors(ten, self._lut, self.tension_scale).reshape(-1))
+        return ("world/cable", t, [
+            _Col(rr.LineStrips3D.descriptor_strips(), _rows(_segments(r), k, ns)),
+            _Col(rr.LineStrips3D.descriptor_colors(), _rows(colors, k, ns))])
+
+    def _due_cable(self, t: np.ndarray):
+        """(indices of ``block`` whose cable goes out, or None for all; the new last time).
+        Simulation time is cut into slots of ``cable_interval_s``; the first sample in each
+        slot carries the cable (so the choice does not depend on how samples are grouped into
+        blocks, and is vectorised)."""
+        if self.cable_interval_s <= 0.0:
+            return None, float(t[-1])
+        slot = np.floor((np.asarray(t, dtype=float) + _EPS_T) / self.cable_interval_s)
+        prev = np.empty_like(slot)
+        prev[0] = (np.floor((self._last_cable_t + _EPS_T) / self.cable_interval_s)
+                   if np.isfinite(self._last_cable_t) else -np.inf)
+        prev[1:] = slot[:-1]
+        return np.flatnonzero(slot > prev), float(t[-1])
 
     def _due_trails(self, block: SampleBlock):
-        """Samples of ``block`` where a trail refresh falls due (no state changed)."""
-        due = []
-        last = self._last_trail_t
-        since = self._since_trail
-        for i, t in enumerate(block.t.tolist()):
-            since += 1
-            if since >= self.trail_every and t - last >= self.trail_interval_s - 1e-9:
-                due.append(i)
-                last = t
-                since = 0
+        """Samples of ``block`` where a trail refresh falls due (no state changed): at least
+        ``trail_every`` samples and ``trail_interval_s`` after the previous one."""
+        t = block.t
+        k = len(t)
+        due, last = [], self._last_trail_t
+        i_min = max(0, self.trail_every - self._since_trail - 1)
+        while i_min < k:
+            j = max(i_min, int(np.searchsorted(t, last + self.trail_interval_s - _EPS_T,
+                                               side="left")))
+            if j >= k:
+                break
+            due.append(j)
+            last = float(t[j])
+            i_min = j + self.trail_every
+        since = self._since_trail + k if not due else k - 1 - due[-1]
         return due, last, since
 
-    def _commit_trails(self, block: SampleBlock, state):
-        """Add the block to the path history; the decimated path at each due sample."""
-        due, self._last_trail_t, self._since_trail = state
-        self._hist_t.append(np.asarray(block.t, float))
-        self._hist_body.append(block.r[:, 0])
-        self._hist_veh.append(block.vehicle_pos)
-        t_all = np.concatenate(self._hist_t)
-        if len(self._hist_t) > 1:  # keep the history as one array
-            self._hist_t = [t_all]
-            self._hist_body = [np.concatenate(self._hist_body)]
-            self._hist_veh = [np.concatenate(self._hist_veh)]
-        base = len(t_all) - len(block)
-        return self._trail_points(t_all, self._hist_body[0], self._hist_veh[0], base, due)
+    def _commit(self, block: SampleBlock, state):
+        """Commit the block's state; the decimated paths at its due trail samples."""
+        (due, self._last_trail_t, self._since_trail), self._last_cable_t, tail = state
+        self._cable_tail = tail
+        base = self._hist.n
+        self._hist.add(block.t, block.r[:, 0], block.vehicle_pos)
+        return self._trail_points(base, due)
 
-    def _trail_points(self, t_all, body_all, veh_all, base, due):
+    def _trail_points(self, base, due):
         if not due:
             return None
+        h = self._hist
         tt, bs, vs = [], [], []
         for i in due:
             m = base + i + 1
             stride = max(1, -(-m // self.trail_points))
-            idx = np.r_[np.arange(0, m - 1, stride), m - 1]
-            tt.append(t_all[m - 1])
-            bs.append(body_all[idx])
-            vs.append(veh_all[idx])
-        return np.asarray(tt), bs, vs, None
+            idx = np.append(np.arange(0, m - 1, stride), m - 1)
+            tt.append(h.t[m - 1])
+            bs.append(h.body[idx])
+            vs.append(h.veh[idx])
+        return np.asarray(tt), bs, vs
+
+    def _send_trail(self, trail) -> None:
+        import rerun as rr
+
+        if trail is None:
+            return
+        tt, body, veh = trail
+        tcol = [rr.TimeColumn(TIMELINE, duration=tt)]
+        self._rec.send_columns("world/body/trail", indexes=tcol, columns=rr.LineStrips3D.columns(
+            strips=_strips(body), colors=np.tile([[255, 170, 0, 255]], (len(body), 1))))
+        self._rec.send_columns("world/vehicle/trail", indexes=tcol,
+                               columns=rr.LineStrips3D.columns(
+                                   strips=_strips(veh),
+                                   colors=np.tile([[120, 200, 255, 255]], (len(veh), 1))))
 
     def flush(self) -> None:
         with self._lock:
@@ -310,11 +504,12 @@ class RerunSink:
 
             try:
                 self._send_pending()
-                if self._since_trail and self._hist_t:  # the trail up to the last sample
-                    t_all = self._hist_t[0]
-                    tr = self._trail_points(t_all, self._hist_body[0], self._hist_veh[0], 0,
-                                            [len(t_all) - 1])
-                    self._send_trail(rec, tr)
+                if self._cable_tail is not None:  # the cable at the last sample
+                    tail = self._cable_tail
+                    self._send([self._cable_send(tail, None, _time(tail.t))])
+                    self._cable_tail = None
+                if self._since_trail and self._hist.n:  # the trail up to the last sample
+                    self._send_trail(self._trail_points(0, [self._hist.n - 1]))
                 rec.log("run_status", rr.TextDocument(
                     f"run ended: {status.reason}\n{status.message}\n"
                     f"t_end = {status.t_end:g} s, {status.n_samples} samples"), static=True)
@@ -322,3 +517,22 @@ class RerunSink:
             finally:
                 rec.disconnect()
                 self._rec = None
+
+
+class _TimeIndex:
+    """A ready ``sim_time`` column (the TimeColumnLike interface of rr.send_columns)."""
+
+    __slots__ = ("_t",)
+
+    def __init__(self, t):
+        self._t = t
+
+    def timeline_name(self) -> str:
+        return TIMELINE
+
+    def as_arrow_array(self):
+        return self._t
+
+
+def _take(block: SampleBlock, idx) -> SampleBlock:
+    return SampleBlock(**{f: getattr(block, f)[idx] for f in SampleBlock.__dataclass_fields__})
