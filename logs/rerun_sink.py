@@ -40,6 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from lumped.stream import RunMeta, RunStatus, SampleBlock
+from towline.jit import njit
 
 from . import schemas as S
 from ._safe import BlockBuffer, Flusher, defer_sigint
@@ -61,6 +62,8 @@ PLOTS = {
                       ("vehicle_z", "vehicle z (m)", (80, 160, 255)),
                       ("heading_deg", "vehicle heading (deg)", (240, 220, 60))),
 }
+
+TRAILS = {"world/body/trail": (255, 170, 0), "world/vehicle/trail": (120, 200, 255)}
 
 _EPS_T = 1e-9  # s, slack on the simulation-time intervals (output times carry rounding)
 _LUT_STEPS = 4096  # colour table steps over 0..tension_scale
@@ -165,51 +168,67 @@ def _time(t: np.ndarray):
     return pa.array(ns, pa.duration("ns"))
 
 
-def _segments(r: np.ndarray):
-    """(k, n, 3) node positions -> the k*(n-1) two-point strips (one per segment) as a ready
-    Arrow LineStrip3D array (Rerun's numpy path computes the offsets in a Python loop)."""
+@njit(nogil=True)
+def _cable_kernel(r, tension, steps_per_n, lut, pts, colors):  # pragma: no cover - compiled
+    """Fill the segment strips and colours of k samples in one pass (no Python objects, so the
+    GIL is released while it runs).
+
+    r (k, n, 3) m, node positions; tension (k, n-1) N; steps_per_n = _LUT_STEPS / scale (1/N);
+    lut (_LUT_STEPS + 1,) packed colours.  Out: pts (k, n-1, 2, 3) float32, the two end nodes
+    of each segment; colors (k, n-1) uint32, lut at the rounded table step of the tension
+    (NaN or <= 0 -> step 0, above the scale -> the last step)."""
+    k, n = r.shape[0], r.shape[1]
+    top = lut.shape[0] - 1
+    for i in range(k):
+        for j in range(n - 1):
+            for c in range(3):
+                pts[i, j, 0, c] = r[i, j, c]
+                pts[i, j, 1, c] = r[i, j + 1, c]
+            x = tension[i, j] * steps_per_n
+            if not x > 0.0:  # NaN too
+                x = 0.0
+            elif x > top:
+                x = top
+            colors[i, j] = lut[int(x + 0.5)]
+
+
+def _cable_arrays(r: np.ndarray, tension: np.ndarray, lut: np.ndarray, scale_n: float):
+    """(k, n, 3) node positions and (k, n-1) tensions -> (the k*(n-1) two-point strips as a
+    ready Arrow LineStrip3D array, their packed colours as an Arrow uint32 array)."""
     import pyarrow as pa
     import rerun as rr
-    from numpy.lib.stride_tricks import as_strided
 
     k, n, _ = r.shape
     m = k * (n - 1)
-    # (k, n-1, 2, 3) read-only view: [i, j, 0] is node j, [i, j, 1] node j+1; one cast copies
-    s0, s1, s2 = r.strides
-    pts = as_strided(r, shape=(k, n - 1, 2, 3), strides=(s0, s1, s1, s2),
-                     writeable=False).astype(np.float32)
+    pts = np.empty((k, n - 1, 2, 3), dtype=np.float32)
+    colors = np.empty((k, n - 1), dtype=np.uint32)
+    _cable_kernel(np.ascontiguousarray(r, dtype=np.float64),
+                  np.ascontiguousarray(tension, dtype=np.float64),
+                  _LUT_STEPS / scale_n, lut, pts, colors)
     dtype = rr.components.LineStrip3DBatch._ARROW_DATATYPE
     inner = _vec(pts.reshape(-1, 3), dtype.value_type)
-    return pa.ListArray.from_arrays(_offsets(m, 2), inner, type=dtype)
+    return (pa.ListArray.from_arrays(_offsets(m, 2), inner, type=dtype),
+            _values(colors.reshape(-1)))
 
 
-def _strips(strips: list[np.ndarray]):
-    """Strips of different lengths (each (m_i, 3), m) as a ready Arrow LineStrip3D array (Rerun
-    converts a list of arrays one strip at a time in Python)."""
+def _strips(pts: np.ndarray, lengths: np.ndarray):
+    """Strips of different lengths, their points concatenated ((sum lengths, 3) m), as a
+    ready Arrow LineStrip3D array (Rerun converts a list of arrays one strip at a time)."""
     import pyarrow as pa
     import rerun as rr
 
     dtype = rr.components.LineStrip3DBatch._ARROW_DATATYPE
-    pts = np.concatenate([np.asarray(x, dtype=np.float32).reshape(-1, 3) for x in strips])
-    offsets = np.concatenate([[0], np.cumsum([len(x) for x in strips])]).astype(np.int32)
-    inner = _vec(pts, dtype.value_type)
-    return pa.ListArray.from_arrays(pa.array(offsets), inner, type=dtype)
+    offsets = np.zeros(len(lengths) + 1, dtype=np.int32)
+    np.cumsum(lengths, out=offsets[1:])
+    return pa.ListArray.from_arrays(pa.array(offsets), _vec(pts, dtype.value_type), type=dtype)
 
 
 def color_table(scale_n: float) -> np.ndarray:
     """Packed Rerun colours (uint32 0xRRGGBBAA) of S.tension_rgba at _LUT_STEPS + 1 tensions
     evenly spaced over 0..scale_n (N): a table lookup per segment instead of three np.interp
-    passes (within one step of 8 bits of the exact ramp)."""
+    passes (a colour channel may differ by one of its 255 steps from the exact ramp)."""
     rgba = S.tension_rgba(np.linspace(0.0, scale_n, _LUT_STEPS + 1), scale_n).astype(np.uint32)
     return (rgba[:, 0] << 24) | (rgba[:, 1] << 16) | (rgba[:, 2] << 8) | rgba[:, 3]
-
-
-def tension_colors(tension: np.ndarray, lut: np.ndarray, scale_n: float) -> np.ndarray:
-    """Packed colours (uint32, tension.shape) for tensions in N; NaN is slack (the dark end)."""
-    x = np.nan_to_num(tension * (_LUT_STEPS / scale_n), nan=0.0, posinf=_LUT_STEPS,
-                      neginf=0.0)
-    np.clip(x, 0.0, _LUT_STEPS, out=x)
-    return lut[np.rint(x).astype(np.intp)]
 
 
 class _History:
@@ -323,6 +342,8 @@ class RerunSink:
                 rec.log(f"{VEHICLE_FRAME}/steady",
                         rr.LineStrips3D([ov], colors=[[255, 0, 255]], radii=[-2.0],
                                         labels=["steady solution"]), static=True)
+            for ent, rgb in TRAILS.items():  # colours static: the strips change, not they
+                rec.log(ent, rr.LineStrips3D.from_fields(colors=[rgb]), static=True)
             for ent, series in PLOTS.items():
                 rec.log(ent, rr.SeriesLines(names=[nm for _, nm, _ in series],
                                             colors=[c for _, _, c in series]), static=True)
@@ -407,9 +428,9 @@ class RerunSink:
         k, ns = ten.shape
         if self._lut is None:
             self._lut = color_table(self.tension_scale)
-        colors = _values(tension_colors(ten, self._lut, self.tension_scale).reshape(-1))
+        strips, colors = _cable_arrays(r, ten, self._lut, self.tension_scale)
         return ("world/cable", t, [
-            _Col(rr.LineStrips3D.descriptor_strips(), _rows(_segments(r), k, ns)),
+            _Col(rr.LineStrips3D.descriptor_strips(), _rows(strips, k, ns)),
             _Col(rr.LineStrips3D.descriptor_colors(), _rows(colors, k, ns))])
 
     def _due_cable(self, t: np.ndarray):
@@ -453,32 +474,31 @@ class RerunSink:
         return self._trail_points(base, due)
 
     def _trail_points(self, base, due):
+        """(times, body points, vehicle points, points per strip) of the decimated paths up to
+        each due sample (``base`` samples came before the block), or None."""
         if not due:
             return None
         h = self._hist
-        tt, bs, vs = [], [], []
+        idx = []
         for i in due:
             m = base + i + 1
             stride = max(1, -(-m // self.trail_points))
-            idx = np.append(np.arange(0, m - 1, stride), m - 1)
-            tt.append(h.t[m - 1])
-            bs.append(h.body[idx])
-            vs.append(h.veh[idx])
-        return np.asarray(tt), bs, vs
+            idx.append(np.append(np.arange(0, m - 1, stride), m - 1))
+        lengths = np.array([len(x) for x in idx])
+        idx = np.concatenate(idx)
+        return h.t[base + np.asarray(due)], h.body[idx], h.veh[idx], lengths
 
     def _send_trail(self, trail) -> None:
         import rerun as rr
 
         if trail is None:
             return
-        tt, body, veh = trail
-        tcol = [rr.TimeColumn(TIMELINE, duration=tt)]
-        self._rec.send_columns("world/body/trail", indexes=tcol, columns=rr.LineStrips3D.columns(
-            strips=_strips(body), colors=np.tile([[255, 170, 0, 255]], (len(body), 1))))
-        self._rec.send_columns("world/vehicle/trail", indexes=tcol,
-                               columns=rr.LineStrips3D.columns(
-                                   strips=_strips(veh),
-                                   colors=np.tile([[120, 200, 255, 255]], (len(veh), 1))))
+        tt, body, veh, lengths = trail
+        t = _time(tt)
+        d = rr.LineStrips3D.descriptor_strips()
+        k = len(tt)
+        self._send([("world/body/trail", t, [_Col(d, _rows(_strips(body, lengths), k, 1))]),
+                    ("world/vehicle/trail", t, [_Col(d, _rows(_strips(veh, lengths), k, 1))])])
 
     def flush(self) -> None:
         with self._lock:

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
+from logs import schemas as S
 from logs.rerun_sink import PLOTS, RerunSink, to_vehicle_frame, vehicle_quaternion
 from logs.synthetic import synthetic_blocks, synthetic_meta
 from lumped.stream import RunStatus, SampleBlock, concat_blocks
@@ -139,6 +140,11 @@ def test_values(rrd):
                                   ref.r[7, 3:5].astype(np.float32))
     colors = cols[("/world/cable", "LineStrips3D:colors")][7]
     assert len(colors) == N_NODES - 1 and len(set(colors)) > 1  # coloured per segment
+    # the colours are the tension ramp (a 4096-step table of it: a channel may be 1/255 off)
+    packed = np.array(cols[("/world/cable", "LineStrips3D:colors")], dtype=np.uint32)
+    rgba = np.stack([(packed >> s) & 0xFF for s in (24, 16, 8, 0)], axis=-1).astype(int)
+    exact = S.tension_rgba(ref.tension, 10_000.0).astype(int)
+    assert np.abs(rgba - exact).max() <= 1
     np.testing.assert_array_equal(_one(cols[("/world/body", "Points3D:positions")]),
                                   ref.r[:, 0].astype(np.float32))
     body = np.array(cols[("/plots/body", "Scalars:scalars")], dtype=float)
@@ -302,3 +308,18 @@ def test_trail_values(rrd):
     np.testing.assert_array_equal(last[-1], ref.r[-1, 0].astype(np.float32))
     veh = np.asarray(cols[("/world/vehicle/trail", "LineStrips3D:strips")][-1][0])
     np.testing.assert_array_equal(veh[-1], ref.vehicle_pos[-1].astype(np.float32))
+
+
+def test_cable_colours_of_slack_nan_and_overload():
+    """NaN and slack (0, or a negative rounding) take the dark end of the ramp, tensions at or
+    above the scale the red end; strips are the two end nodes of each segment."""
+    from logs.rerun_sink import _cable_arrays, color_table
+
+    r = np.arange(2 * 4 * 3, dtype=float).reshape(2, 4, 3)
+    ten = np.array([[np.nan, 0.0, -1.0], [5000.0, 1e4, 1e9]])
+    strips, colors = _cable_arrays(r, ten, color_table(1e4), 1e4)
+    packed = np.array(colors.to_pylist(), dtype=np.uint32).reshape(2, 3)
+    rgba = np.stack([(packed >> s) & 0xFF for s in (24, 16, 8, 0)], axis=-1)
+    np.testing.assert_array_equal(rgba, S.tension_rgba(ten, 1e4))
+    np.testing.assert_array_equal(np.array(strips.to_pylist()), np.stack([r[:, :-1], r[:, 1:]],
+                                                                         axis=2).reshape(6, 2, 3))
