@@ -28,6 +28,11 @@ cable is drawn once and seen from the vehicle without a second copy of its geome
 
 Arrow arrays are built here from numpy (zero-copy where the layout allows) and handed to
 ``rr.send_columns`` whole: Rerun's own numpy path converts strips one at a time in Python.
+The cable's strips and colours come from one compiled pass (``nogil``: on a writer thread it
+overlaps the simulator).  ``send_columns`` holds the GIL while Rerun builds the chunk (~40-60 us
+a call, 7 calls per buffered send) and releases it to hand the chunk over; ``flush`` releases
+it while it waits.  Rerun's batcher passes such chunks through unchanged; its file writer
+thread encodes (Arrow IPC, LZ4: not configurable for file sinks) and writes them.
 """
 
 from __future__ import annotations
@@ -99,12 +104,6 @@ def vehicle_quaternion(h: np.ndarray) -> np.ndarray:
     q[:, 1] = np.sin(0.5 * h)
     q[:, 3] = np.cos(0.5 * h)
     return q
-
-
-def rr_time_column(t: np.ndarray):
-    import rerun as rr
-
-    return rr.TimeColumn(TIMELINE, duration=np.asarray(t, dtype=float))
 
 
 # ------------------------------------------------------------------ Arrow arrays, built whole
