@@ -35,6 +35,7 @@ OP_SECS = 6    # decimal seconds of the ns count ints[i, a] (>= 0): "12.5", exac
 
 _MAX_BYTES = {OP_VARINT: 10, OP_TS: 2 + 1 + 10 + 1 + 10, OP_G9: 24, OP_INT: 20, OP_SECS: 32}
 RECORD_HEAD = 31  # opcode 1, length 8, channel 2, sequence 4, log time 8, publish time 8
+SCRATCH = 64  # slack at the end of an output buffer (the number formatter's scratch digits)
 _P10 = 10.0 ** np.arange(0, 309)
 
 
@@ -130,8 +131,9 @@ def _put_g(out, p, x, prec, p10):
             break
     if m >= int(p10[prec]):  # rounded up to the next power of ten
         m = int(p10[prec - 1])
-    # digits, most significant first; nd = significant digits after stripping trailing zeros
-    dig = np.empty(prec, dtype=np.uint8)
+    # digits, most significant first, in scratch space past the number's own (at most 24
+    # bytes; the buffer has SCRATCH bytes of slack); nd = digits after stripping trailing zeros
+    dig = out[p + 24:p + 24 + prec]
     for j in range(prec - 1, -1, -1):
         dig[j] = 48 + m % 10
         m //= 10
@@ -358,7 +360,7 @@ class FrozenTemplates:
         for k samples: srcs are (k, w) uint8 C-contiguous rows, ints (k, mi) int64, floats
         (k, mf) float64."""
         k = ints.shape[0]
-        need = k * self.max_sample_bytes
+        need = k * self.max_sample_bytes + SCRATCH
         if out is None or out.shape[0] < need:
             out = np.empty(need, dtype=np.uint8)
         m = k * self.n
@@ -376,7 +378,7 @@ def g_texts(values, prec: int = 9) -> list[str]:
     """The formatter alone: each value as the JSON number (or null) :func:`encode_block`
     writes."""
     v = np.ascontiguousarray(values, dtype=np.float64).reshape(-1)
-    out = np.empty(max(1, 24 * v.shape[0]), dtype=np.uint8)
+    out = np.empty(24 * v.shape[0] + SCRATCH, dtype=np.uint8)
     ends = format_g(v, prec, _P10, out)
     raw = out.tobytes()
     starts = np.concatenate([[0], ends[:-1]])

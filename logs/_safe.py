@@ -1,5 +1,5 @@
-"""Small helpers shared by the sinks: Ctrl-C deferral, fsync, a periodic flusher thread, the
-writer thread that encodes and writes off the simulator's thread, the sample buffer."""
+"""Small helpers shared by the sinks: Ctrl-C deferral, fsync, the writer thread that encodes,
+writes and flushes off the simulator's thread, the sample buffer."""
 
 from __future__ import annotations
 
@@ -47,30 +47,6 @@ def fsync(f) -> None:
         os.fsync(f.fileno())
     except (OSError, ValueError, AttributeError):
         pass
-
-
-class Flusher:
-    """Calls ``fn`` every ``interval_s`` seconds of wall time on a daemon thread, so data handed
-    to a sink reaches the disk within about one interval even if no further block arrives."""
-
-    def __init__(self, interval_s: float, fn: Callable[[], None], name: str):
-        self._interval = float(interval_s)
-        self._fn = fn
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        while not self._stop.wait(self._interval):
-            try:
-                self._fn()
-            except Exception:  # a flush failure shows again, loudly, at close()
-                pass
-
-    def stop(self) -> None:
-        self._stop.set()
-        if self._thread is not threading.current_thread():
-            self._thread.join(timeout=10.0)
 
 
 class Worker:

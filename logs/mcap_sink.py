@@ -23,7 +23,7 @@ import numpy as np
 from lumped.stream import RunMeta, RunStatus, SampleBlock
 
 from . import schemas as S
-from ._encode import Templates
+from ._encode import SCRATCH, Templates
 from ._safe import BlockBuffer, Worker, defer_sigint, fsync
 from .errors import LogWriteError
 from .mcap_writer import McapWriter
@@ -160,12 +160,12 @@ class McapSink:
         self._file = None
         self._writer: McapWriter | None = None
         self._worker: Worker | None = None
-        self._t_flushed = -math.inf
+        self._t_safe = -math.inf  # s, the last sample in a chunk handed to the file
+        self._n_safe = 0
         self._closed = False
         self._dirty = False
         self._last_scene_t = -math.inf
         self._t_last = -math.inf
-        self._out_buf: np.ndarray | None = None
         self.n_written = 0  # samples handed to the writer
         self.n_flushed = 0  # samples known to be on disk
         self.bytes_written = 0
@@ -247,10 +247,14 @@ class McapSink:
             raise w.error
 
     def _failed(self, e: OSError) -> LogWriteError:
-        t = "nothing yet" if not math.isfinite(self._t_flushed) else \
-            f"up to t = {self._t_flushed:.6g} s"
+        t = "" if not math.isfinite(self._t_safe) else f", up to t = {self._t_safe:.6g} s"
         return LogWriteError(f"{self.path}: writing failed ({e.strerror or e}); the file keeps "
-                             f"the {self.n_flushed} samples flushed before ({t})")
+                             f"its first {self._n_safe} samples{t} (`towline info` reads them)")
+
+    def _mark_safe(self) -> None:
+        """All samples so far are in chunks handed to the file (none in the open chunk)."""
+        if self._writer.open_messages == 0:
+            self._n_safe, self._t_safe = self.n_written, self._t_last
 
     def _write_pending(self) -> None:
         with self._lock:
@@ -315,36 +319,36 @@ class McapSink:
         rgba = S.tension_rgba(node_t, self.tension_scale)
         srcs, ints, fl = self._rows(block, ns, rgba, node_t)
         tpl = self._templates(block.r.shape[1])[0]
-        buf, ch, off, lt = tpl.encode(srcs, ints, fl, _I_NS, self._out_buf)
-        self._out_buf = buf.base if buf.base is not None else buf
-        parts, n_scene = [buf.tobytes()], 0
+        k = len(block)
         # the cable line (JSON, costly) only every scene_interval_s of simulated time
         last_scene = self._last_scene_t
-        tl = block.t.tolist()
-        extra_ch, extra_off, extra_lt = [], [], []
-        pos = len(parts[0])
-        for i in range(len(block)):
-            if tl[i] - last_scene >= self.scene_interval_s - 1e-9:
+        scenes = []
+        for i, ti in enumerate(block.t.tolist()):
+            if ti - last_scene >= self.scene_interval_s - 1e-9:
                 data = S.scene_update_json_fast(int(ns[i]), block.r[i], rgba[i], WORLD)
-                rec = _message_record(self._ch["line"], int(ns[i]), data)
-                parts.append(rec)
-                extra_ch.append(self._ch["line"])
-                extra_off.append(pos)
-                extra_lt.append(int(ns[i]))
-                pos += len(rec)
-                last_scene = tl[i]
-                n_scene += 1
-        if n_scene:
-            ch = np.concatenate([ch, extra_ch])
-            off = np.concatenate([off, extra_off])
-            lt = np.concatenate([lt, extra_lt])
+                scenes.append(_message_record(self._ch["line"], int(ns[i]), data))
+                last_scene = ti
         with defer_sigint(), self._lock:
-            self._writer.add_records(b"".join(parts), ch, off, lt)
-            self.bytes_written += pos
+            w = self._writer
+            # straight into the open chunk's buffer (committed only when complete)
+            sc = b"".join(scenes)
+            view = w.reserve(k * tpl.max_sample_bytes + SCRATCH + len(sc))
+            buf, ch, off, lt = tpl.encode(srcs, ints, fl, _I_NS, view)
+            nb = buf.shape[0]
+            if scenes:
+                view[nb:nb + len(sc)] = np.frombuffer(sc, dtype=np.uint8)
+                lens = np.array([len(x) for x in scenes])
+                ch = np.concatenate([ch, np.full(len(scenes), self._ch["line"])])
+                off = np.concatenate([off, nb + np.cumsum(lens) - lens])
+                lt = np.concatenate([lt, [int.from_bytes(x[15:23], "little") for x in scenes]])
+                nb += len(sc)
+            w.commit(nb, ch, off, lt)
+            self.bytes_written += nb
             self._last_scene_t = last_scene
             self._t_last = float(block.t[-1])
-            self.n_written += len(block)
+            self.n_written += k
             self._dirty = True
+            self._mark_safe()
 
     def flush(self) -> None:
         """Close the open chunk, write it out and fsync (called by the flusher thread)."""
@@ -362,7 +366,7 @@ class McapSink:
         fsync(self._file)
         self._dirty = False
         self.n_flushed = self.n_written
-        self._t_flushed = self._t_last
+        self._mark_safe()
 
     def close(self, status: RunStatus) -> None:
         """Finish the file (summary, indexes, footer).  Safe to call more than once, after

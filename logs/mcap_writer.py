@@ -84,6 +84,9 @@ class McapWriter:
         self._t0 = self._t1 = 0
         self._n_chunks = 0
         self._finished = False
+        # the open chunk's records, in one buffer reused from chunk to chunk (fresh memory is
+        # slow to touch: the encoder writes here directly, nothing is joined)
+        self._buf = np.empty(self._chunk_bytes + (1 << 20), dtype=np.uint8)
         self._reset_chunk()
 
     # -- low level
@@ -97,7 +100,6 @@ class McapWriter:
         self._write(rb.end())
 
     def _reset_chunk(self) -> None:
-        self._parts: list = []
         self._size = 0
         self._idx_t: defaultdict[int, list] = defaultdict(list)
         self._idx_o: defaultdict[int, list] = defaultdict(list)
@@ -108,14 +110,28 @@ class McapWriter:
         rb = RecordBuilder()
         rec.write(rb)
         b = rb.end()
-        self._parts.append(b)
+        self.reserve(len(b))[:] = np.frombuffer(b, dtype=np.uint8)
         self._size += len(b)
 
+    def reserve(self, nbytes: int) -> np.ndarray:
+        """A writable uint8 view of ``nbytes`` at the end of the open chunk, for an encoder to
+        fill before :meth:`commit` (the view is valid until the next call)."""
+        need = self._size + int(nbytes)
+        if need > self._buf.shape[0]:
+            grown = np.empty(max(need, 2 * self._buf.shape[0]), dtype=np.uint8)
+            grown[:self._size] = self._buf[:self._size]
+            self._buf = grown
+        return self._buf[self._size:need]
     # -- public
     @property
     def tell(self) -> int:
         """Bytes handed to the stream so far."""
         return self._pos
+
+    @property
+    def open_messages(self) -> int:
+        """Messages in the open chunk (not yet handed to the stream)."""
+        return self._c_msgs
 
     def start(self, profile: str = "", library: str = "") -> None:
         self._write(MAGIC)
@@ -147,6 +163,16 @@ class McapWriter:
         """Append Message records already encoded back to back in ``records`` (bytes or a uint8
         array); message m has channel ch[m], starts at byte off[m] of ``records`` and has log
         time lt[m] (ns).  Closes the chunk once it holds ``chunk_bytes``."""
+        if len(ch) == 0:
+            return
+        b = np.frombuffer(records, dtype=np.uint8) if not isinstance(records, np.ndarray) \
+            else records.reshape(-1)
+        self.reserve(b.shape[0])[:] = b
+        self.commit(b.shape[0], ch, off, lt)
+
+    def commit(self, nbytes: int, ch: np.ndarray, off: np.ndarray, lt: np.ndarray) -> None:
+        """The ``nbytes`` written into :meth:`reserve`'s view are Message records: message m
+        has channel ch[m], starts at byte off[m] of the view, log time lt[m] (ns)."""
         m = int(len(ch))
         if m == 0:
             return
@@ -158,9 +184,7 @@ class McapWriter:
             self._idx_t[c].append(lt[sel])
             self._idx_o[c].append(off[sel])
             self._counts[c] += int(np.count_nonzero(sel))
-        b = records.tobytes() if isinstance(records, np.ndarray) else bytes(records)
-        self._parts.append(b)
-        self._size += len(b)
+        self._size += int(nbytes)
         t0, t1 = int(lt.min()), int(lt.max())
         self._c_t0 = t0 if self._c_msgs == 0 else min(self._c_t0, t0)
         self._c_t1 = t1 if self._c_msgs == 0 else max(self._c_t1, t1)
@@ -176,7 +200,7 @@ class McapWriter:
         message: schemas and channels wait for the first message's chunk)."""
         if self._c_msgs == 0:
             return
-        data = b"".join(self._parts)
+        data = memoryview(self._buf[:self._size])
         comp = self._compress(data)
         name = self._compression.encode()
         crc = zlib.crc32(data)

@@ -48,7 +48,8 @@ from lumped.stream import RunMeta, RunStatus, SampleBlock
 from towline.jit import njit
 
 from . import schemas as S
-from ._safe import BlockBuffer, Flusher, defer_sigint
+from ._safe import BlockBuffer, Worker, defer_sigint
+from .errors import LogWriteError
 
 TIMELINE = "sim_time"
 VEHICLE_FRAME = "world/vehicle_frame"
@@ -288,7 +289,7 @@ class RerunSink:
                  tension_scale: float | None = None, trail_interval_s: float = 1.0,
                  trail_every: int = 20, trail_points: int = 500, application_id: str = "towline",
                  recording_id: str | None = None, buffer_samples: int = 2000,
-                 cable_interval_s: float = 0.0):
+                 cable_interval_s: float = 0.0, threaded: bool = True):
         self.path = Path(path)
         self.flush_interval_s = float(flush_interval_s)
         self.tension_scale = tension_scale
@@ -307,7 +308,9 @@ class RerunSink:
         self.recording_id = recording_id
         self._rec = None
         self._lock = threading.RLock()
-        self._flusher: Flusher | None = None
+        self._worker: Worker | None = None
+        self.threaded = bool(threaded)
+        self._flush_failed: str | None = None
         self._closed = False
         self._dirty = False
         self._hist = _History()
@@ -317,6 +320,8 @@ class RerunSink:
         self._lut: np.ndarray | None = None
         self.buffer_samples = max(1, int(buffer_samples))
         self._pending = BlockBuffer(self.buffer_samples)
+        # the writer thread may lag by this much before write() sends on the caller's thread
+        self._max_pending = 4 * self.buffer_samples
         self.n_written = 0
         self.n_flushed = 0
 
@@ -351,19 +356,26 @@ class RerunSink:
                     f"model options: {meta.model_options}")
             rec.log("run_info", rr.TextDocument(info), static=True)
             rec.flush()
-            self._flusher = Flusher(self.flush_interval_s, self.flush, "towline-rrd-flush")
+            self._worker = Worker(self.flush_interval_s, self._send_pending, self.flush,
+                                  "towline-rrd-writer")
 
     def write(self, block: SampleBlock) -> None:
-        """Buffer the block; whole columns go out once ``buffer_samples`` samples are waiting,
-        at the flusher's interval (wall clock) and at close, so that a simulator handing over
-        small blocks costs a few send_columns calls per thousand samples, not 14 per block."""
+        """Buffer the block; whole columns go out (from the writer thread unless ``threaded``
+        is off) once ``buffer_samples`` samples are waiting, at the writer's flush interval
+        (wall clock) and at close, so that a simulator handing over small blocks costs a few
+        send_columns calls per thousand samples, not 14 per block."""
         k = len(block)
         if k == 0 or self._rec is None or self._closed:
             return
-        with self._lock:
-            due = self._pending.add(block)
-        if due:
-            self._send_pending()
+        w = self._worker
+        if w is not None and w.error is not None:
+            raise w.error
+        due = self._pending.add(block)
+        if not self.threaded or self._pending.n >= self._max_pending:
+            if due:  # no writer thread, or it lags far behind: send on this thread
+                self._send_pending()
+        elif due:
+            w.kick()
 
     def _send_pending(self) -> None:
         with self._lock:
@@ -500,11 +512,19 @@ class RerunSink:
                     ("world/vehicle/trail", t, [_Col(d, _rows(_strips(veh, lengths), k, 1))])])
 
     def flush(self) -> None:
+        """Send what is buffered and wait (up to 10 s) until Rerun's file writer has it.  A
+        writer that does not answer (Rerun logs why, e.g. a full disk; its Python API reports
+        nothing else) is not waited for again: close() then waits only briefly and says so."""
         with self._lock:
             self._send_pending()
-            if self._dirty and not self._closed and self._rec is not None:
+            if self._dirty and not self._closed and self._rec is not None \
+                    and self._flush_failed is None:
                 n = self.n_written
-                self._rec.flush(timeout_sec=30.0)
+                try:
+                    self._rec.flush(timeout_sec=10.0)
+                except Exception as e:  # noqa: BLE001 - Rerun raises a plain error on timeout
+                    self._flush_failed = str(e) or type(e).__name__
+                    return
                 self._dirty = False
                 self.n_flushed = n
 
@@ -512,8 +532,8 @@ class RerunSink:
         """Flush and finish the .rrd (with its footer).  Idempotent; Ctrl-C held back."""
         if self._closed:
             return
-        if self._flusher is not None:
-            self._flusher.stop()
+        if self._worker is not None:
+            self._worker.stop()
         with defer_sigint(), self._lock:
             self._closed = True
             rec = self._rec
@@ -532,7 +552,19 @@ class RerunSink:
                 rec.log("run_status", rr.TextDocument(
                     f"run ended: {status.reason}\n{status.message}\n"
                     f"t_end = {status.t_end:g} s, {status.n_samples} samples"), static=True)
-                rec.flush(timeout_sec=60.0)
+                # a run that failed (often: a full disk) or a writer that stopped answering gets
+                # a short wait, not a minute's
+                bad = self._flush_failed is not None or status.reason == "error"
+                try:
+                    rec.flush(timeout_sec=5.0 if bad else 60.0)
+                except Exception as e:  # noqa: BLE001 - Rerun raises a plain error on timeout
+                    raise LogWriteError(
+                        f"{self.path}: Rerun's file writer did not finish ({e}); the "
+                        f"recording may be cut short: `towline info {self.path.name}` keeps "
+                        f"its complete part") from None
+                w = self._worker
+                if w is not None and w.error is not None:
+                    raise w.error
             finally:
                 rec.disconnect()
                 self._rec = None

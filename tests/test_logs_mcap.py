@@ -237,3 +237,25 @@ def test_heading_quaternion_turns_x_to_the_heading():
     v = np.array([1.0, 0.0, 0.0])
     rv = v + 2 * w * np.cross(q, v) + 2 * np.cross(q, np.cross(q, v))
     np.testing.assert_allclose(rv, [np.cos(h), 0.0, -np.sin(h)], atol=1e-15)
+
+
+def test_threaded_writer_equals_unthreaded(tmp_path):
+    """The writer thread encodes and writes exactly what write() would have itself: the same
+    messages on every channel, in the same order (tiny buffers, so that it runs many times
+    while blocks keep coming)."""
+    whole = concat_blocks(list(synthetic_blocks(n_samples=300, block_size=300, n_nodes=21)))
+    blocks = [type(whole)(**{f: getattr(whole, f)[i:i + 7]
+                             for f in type(whole).__dataclass_fields__})
+              for i in range(0, 300, 7)]
+    msgs = {}
+    for threaded in (False, True):
+        p = tmp_path / f"{threaded}.mcap"
+        _write(p, blocks, buffer_samples=11, scene_interval_s=2.0, threaded=threaded)
+        with open(p, "rb") as f:
+            msgs[threaded] = [(ch.topic, m.log_time, m.data)
+                              for _, ch, m in make_reader(f).iter_messages()]
+        c = read_mcap(p)
+        assert c.finished and c.n_samples == 300
+        assert_blocks_identical(whole, c.block)
+    assert len(msgs[True]) == len(msgs[False]) > 6 * 300
+    assert msgs[True] == msgs[False]

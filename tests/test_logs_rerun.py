@@ -257,8 +257,10 @@ def test_buffered_sends_equal_one_send(tmp_path, cable_interval_s):
     small = _small_blocks(concat_blocks(blocks), 3)
     out = {}
     for name, bl, buf in [("one", blocks, 10_000), ("split", small, 7)]:
+        # threaded=False: the sends happen in write(), at known points (the writer thread's
+        # result is checked against this in test_threaded_equals_unthreaded)
         sink = RerunSink(tmp_path / f"{name}.rrd", tension_scale=10_000.0, buffer_samples=buf,
-                         cable_interval_s=cable_interval_s)
+                         cable_interval_s=cable_interval_s, threaded=False)
         sink.open(synthetic_meta(N_NODES))
         for b in bl:
             sink.write(b)
@@ -271,6 +273,29 @@ def test_buffered_sends_equal_one_send(tmp_path, cable_interval_s):
     assert ("/world/cable", "LineStrips3D:strips") in keys and set(keys) <= set(b)
     for k in keys:
         assert repr(a[k]) == repr(b[k]), k  # repr: NaN rows equal too; times included
+
+
+def test_threaded_equals_unthreaded(tmp_path):
+    """The writer thread sends exactly what write() would have sent itself (small buffers, so
+    that it runs many times while blocks keep coming)."""
+    blocks = _small_blocks(concat_blocks(list(synthetic_blocks(
+        n_samples=N_SAMPLES, block_size=50, n_nodes=N_NODES))), 4)
+    out = {}
+    for threaded in (False, True):
+        sink = RerunSink(tmp_path / f"{threaded}.rrd", tension_scale=10_000.0, buffer_samples=9,
+                         threaded=threaded)
+        sink.open(synthetic_meta(N_NODES))
+        for b in blocks:
+            sink.write(b)
+        sink.close(RunStatus(reason="finished", n_samples=N_SAMPLES))
+        assert sink.n_written == N_SAMPLES
+        out[threaded] = _timed(tmp_path / f"{threaded}.rrd")
+    a, b = out[False], out[True]
+    keys = [k for k in a if k[0].startswith(("/world", "/plots")) and not k[0].endswith("/trail")]
+    assert ("/world/cable", "LineStrips3D:strips") in keys and set(keys) == set(
+        k for k in b if k[0].startswith(("/world", "/plots")) and not k[0].endswith("/trail"))
+    for k in keys:
+        assert repr(a[k]) == repr(b[k]), k
 
 
 def test_cable_interval_thins_only_the_cable(tmp_path):
