@@ -26,7 +26,7 @@ from towline.jit import njit
 
 # part opcodes: (op, a, b, c)
 OP_LIT = 0     # literal bytes lits[a:a+b]
-OP_RAW = 1     # srcs[a][i, b:b+c]: raw bytes of the sample's row
+OP_RAW = 1     # srcs[a][i, b:b+c]: raw bytes of the sample's row (a = 0 or 1)
 OP_VARINT = 2  # protobuf varint of ints[i, a] (two's complement for negatives)
 OP_TS = 3      # protobuf field 1 google.protobuf.Timestamp {1: ints[i, a], 2: ints[i, b]}
 OP_G9 = 4      # JSON number of floats[i, a] like %.9g, or null if not finite
@@ -201,13 +201,13 @@ def _put_secs(out, p, ns):
 
 
 @njit(nogil=True)
-def encode_block(ops, tpl_start, tpl_chan, lits, srcs, ints, floats, ns_col, p10, out,
-                 msg_ch, msg_off, msg_lt):
+def encode_block(ops, tpl_start, tpl_chan, lits, src0, w0, src1, w1, ints, floats, ns_col, p10,
+                 out, msg_ch, msg_off, msg_lt):
     """Every template (ops[tpl_start[j]:tpl_start[j+1]], channel tpl_chan[j]) for every sample
-    i (rows of srcs, ints, floats) as MCAP Message records (opcode 5; sequence 0; log time =
-    publish time = ints[i, ns_col] ns) into out from 0.  Message m's channel, record offset
-    and log time go to msg_ch[m], msg_off[m], msg_lt[m] (m = i * n_templates + j).  Returns
-    the bytes written."""
+    i (rows i of the byte sources src0, src1 (flat, rows of w0, w1 bytes), of ints and floats)
+    as MCAP Message records (opcode 5; sequence 0; log time = publish time = ints[i, ns_col]
+    ns) into out from 0.  Message m's channel, record offset and log time go to msg_ch[m],
+    msg_off[m], msg_lt[m] (m = i * n_templates + j).  Returns the bytes written."""
     k = ints.shape[0]
     nt = tpl_chan.shape[0]
     p = 0
@@ -233,11 +233,24 @@ def encode_block(ops, tpl_start, tpl_chan, lits, srcs, ints, floats, ns_col, p10
                 a = ops[o, 1]
                 b = ops[o, 2]
                 if op == OP_LIT:
-                    out[p:p + b] = lits[a:a + b]
+                    if b <= 16:  # a short loop costs less than a slice
+                        for q in range(b):
+                            out[p + q] = lits[a + q]
+                    else:
+                        out[p:p + b] = lits[a:a + b]
                     p += b
                 elif op == OP_RAW:
                     c = ops[o, 3]
-                    out[p:p + c] = srcs[a][i, b:b + c]
+                    if a == 0:
+                        s0 = i * w0 + b
+                        if c <= 16:
+                            for q in range(c):
+                                out[p + q] = src0[s0 + q]
+                        else:
+                            out[p:p + c] = src0[s0:s0 + c]
+                    else:
+                        s1 = i * w1 + b
+                        out[p:p + c] = src1[s1:s1 + c]
                     p += c
                 elif op == OP_VARINT:
                     p = _put_varint(out, p, ints[i, a])
@@ -367,7 +380,12 @@ class FrozenTemplates:
         ch = np.empty(m, dtype=np.int64)
         off = np.empty(m, dtype=np.int64)
         lt = np.empty(m, dtype=np.int64)
-        nb = encode_block(self.ops, self.starts, self.chans, self.lits, srcs,
+        if len(srcs) not in (1, 2):
+            raise ValueError("encode: one or two byte sources")
+        s0 = np.ascontiguousarray(srcs[0], dtype=np.uint8)
+        s1 = np.ascontiguousarray(srcs[-1], dtype=np.uint8)
+        nb = encode_block(self.ops, self.starts, self.chans, self.lits, s0.reshape(-1),
+                          s0.shape[1], s1.reshape(-1), s1.shape[1],
                           np.ascontiguousarray(ints, dtype=np.int64),
                           np.ascontiguousarray(floats, dtype=np.float64), ns_col, _P10, out,
                           ch, off, lt)
