@@ -20,10 +20,15 @@ limit, the same for CPU time (all threads: Rerun encodes and writes on its own t
 bytes per sample of each file.  Wall times shown are the best of ``--repeats`` runs; the
 overhead is the median over repeats of the ratio to the run without logs of the same repeat
 (the machine is shared: pairing cancels slow spells; expect a few % of noise all the same).
-"In the sinks" is the CPU time spent inside the sinks' own calls (open, write, close on the
-run's thread, flush on their flusher threads; median over repeats) as a % of the run without
-logs: the logging cost without the simulator's run-to-run noise, but without Rerun's own
-encoder threads (those show in the CPU figure).  The verdict takes the larger of the two.  ``--full`` adds the whole default ``towline simulate`` run
+"On the run's thread" is the CPU time the simulator's thread spends inside the sinks' own calls
+(open, write, close; median over repeats) as a % of the run without logs.  The sinks encode
+and write on their writer threads (and Rerun on its own), which the CPU figure (all threads)
+shows; on 2 cores that work overlaps the simulation.  The verdict takes the wall overhead.
+
+"I/O floor": the machine's speed at writing new file data is measured (64 MB into a new file
+in the same folder, no fsync); the files' bytes per sample divided by it is what writing these
+bytes costs at the least, whoever writes them: on a machine where it exceeds the simulator's
+time per sample, no logger of these files can stay within a limit below that ratio.  ``--full`` adds the whole default ``towline simulate`` run
 (turn entry until settled, then the exit) for both steppers.
 """
 
@@ -54,15 +59,13 @@ CONFIGS = ("none", "mcap", "rrd", "both")
 
 
 class _Clock:
-    """CPU time (of the calling thread) spent inside a sink's own calls: open/write/close on
-    the run's thread and flush on the sink's flusher thread (the wrapper is installed before
-    open(), which hands ``self.flush`` to the flusher).  Thread CPU time, not wall: a flusher
-    waiting for the GIL while the simulator's numba block holds it is not logging work.
-    Rerun's internal encoder threads are not counted here; they show in the CPU figures."""
+    """CPU time of the run's thread spent inside a sink's own calls (open, write, close).
+    Thread CPU time, not wall.  The sinks' writer threads and Rerun's internal threads are not
+    counted here; they show in the CPU figures (all threads)."""
 
     def __init__(self, sink):
         self.sink, self.seconds = sink, 0.0
-        for name in ("open", "write", "close", "flush"):
+        for name in ("open", "write", "close"):
             setattr(sink, name, self._timed(getattr(sink, name)))
 
     def _timed(self, f):
@@ -140,17 +143,39 @@ def run_case(name: str, *, stepper: str = "rk4", max_time: float | None = 1500.0
         cov = 100 * (float(np.median(np.array(cpu[cfg]) / np.array(cpu["none"]))) - 1)
         ins = float(np.median(inside[cfg]))
         ins_p = 100 * ins / base
-        verdict = (f"   -> {'meets' if max(over, ins_p) <= limit else 'MISSES'} the "
+        verdict = (f"   -> {'meets' if over <= limit else 'MISSES'} the "
                    f"{limit:g} % limit" if cfg == "both" else "")
         print(f"   with {cfg:<5}:       {t:8.3f} s wall  overhead {over:6.1f} %  "
-              f"(cpu {cov:+5.1f} %);  in the sinks {ins:6.3f} s = {ins_p:5.1f} % "
+              f"(cpu {cov:+6.1f} %);  on the run's thread {ins:6.3f} s = {ins_p:5.1f} % "
               f"= {1e6 * ins / n_samples:5.1f} us/sample{verdict}")
         out[cfg] = t
         out[cfg + "_overhead_percent"] = over
         out[cfg + "_inside_percent"] = ins_p
     for s, b in sorted(size.items()):
         print(f"   {s:<4} file: {b / n_samples:7.0f} bytes/sample ({b / 1e6:.1f} MB)")
+    bw = write_bandwidth()
+    per = sum(size.values()) / n_samples
+    floor = per / bw * 1e6
+    print(f"   I/O floor: this machine writes new file data at {bw / 1e6:.0f} MB/s, so the "
+          f"{per:.0f} bytes/sample cost at least {floor:.1f} us/sample = "
+          f"{100 * floor * n_samples / 1e6 / base:.1f} % of the run without logs")
+    out["io_floor_percent"] = 100 * floor * n_samples / 1e6 / base
     return out
+
+
+def write_bandwidth(nbytes: int = 64 * 1024 * 1024, piece: int = 4 * 1024 * 1024) -> float:
+    """Bytes per second at which this machine writes new data into a new file (page cache, no
+    fsync), in the temp folder the benchmark writes its logs to."""
+    data = np.random.default_rng(0).integers(0, 256, piece, dtype=np.uint8).tobytes()
+    with tempfile.TemporaryDirectory() as d:
+        p = Path(d) / "bw.bin"
+        with open(p, "wb") as f:
+            t0 = time.perf_counter()
+            for _ in range(nbytes // piece):
+                f.write(data)
+            f.flush()
+            dt = time.perf_counter() - t0
+    return nbytes / dt
 
 
 def main():
