@@ -276,11 +276,25 @@ class McapSink:
             got = self._tpls[n] = (tpl.freeze(), lay)
         return got
 
+    def _scratch(self, k: int, n: int, width: int):
+        """Input buffers of the encoder for k samples of n nodes, reused from block to block
+        (touching fresh memory costs more than filling it on some machines)."""
+        key = (n, width)
+        have = getattr(self, "_scratch_bufs", None)
+        if have is None or have[0] != key or have[1] < k:
+            cap = max(k, 64)
+            have = self._scratch_bufs = (key, cap, np.empty((cap, width)),
+                                         np.empty((cap, n), dtype=S._POINT_DTYPE),
+                                         np.empty((cap, 4), dtype=np.int64),
+                                         np.empty((cap, len(_SERIES_F) + len(_VEHICLE_F))))
+        _, _, f, pts, ints, fl = have
+        return f[:k], pts[:k], ints[:k], fl[:k]
+
     def _rows(self, block: SampleBlock, ns: np.ndarray, rgba: np.ndarray, node_t: np.ndarray):
         """The encoder's inputs: (float64 row bytes, point bytes), int and float columns."""
         k, n = block.r.shape[0], block.r.shape[1]
         lay = self._templates(n)[1]
-        f = np.empty((k, lay.width))
+        f, pts, ints, fl = self._scratch(k, n, lay.width)
 
         def put(name, x):
             o, w = lay[name]
@@ -295,30 +309,45 @@ class McapSink:
         hb = np.where(moving, np.arctan2(-vb[:, 2], vb[:, 0]), block.vehicle_heading)
         put("body_pos", block.r[:, 0])
         put("q_body", S.heading_quats(hb))
-        pts = np.empty((k, n), dtype=S._POINT_DTYPE)
         pts["x"], pts["y"], pts["z"] = block.r[..., 0], block.r[..., 1], block.r[..., 2]
         pts["tension"] = node_t
         pts["rgba"] = rgba
-        ints = np.empty((k, 4), dtype=np.int64)
         ints[:, _I_NS] = ns
         ints[:, _I_SEC] = ns // 1_000_000_000
         ints[:, _I_NSEC] = ns % 1_000_000_000
         ints[:, _I_LEG] = block.leg
         lag, h = np.asarray(block.lag_angle, float), np.asarray(block.vehicle_heading, float)
-        fl = np.column_stack([block.body_radius, block.body_depth, block.top_tension, lag,
-                              np.degrees(lag), block.convergence, block.vehicle_pos,
-                              block.vehicle_vel, h, np.degrees(h)])
+        for j, x in enumerate((block.body_radius, block.body_depth, block.top_tension, lag,
+                               np.degrees(lag), block.convergence)):
+            fl[:, j] = x
+        j = len(_SERIES_F)
+        fl[:, j:j + 3] = block.vehicle_pos
+        fl[:, j + 3:j + 6] = block.vehicle_vel
+        fl[:, j + 6] = h
+        fl[:, j + 7] = np.degrees(h)
         return (f.view(np.uint8), pts.view(np.uint8).reshape(k, -1)), ints, fl
 
     def _write_block(self, block: SampleBlock) -> None:
-        # Encode everything first (interruptible: nothing touched yet), whole block at once.
+        """Encode and add the block, in slices of about one chunk (so the buffers stay the
+        size of a chunk and are reused)."""
+        tpl = self._templates(block.r.shape[1])[0]
+        m = max(1, self._chunk_bytes // tpl.max_sample_bytes)
+        k = len(block)
+        if k <= m:
+            self._write_slice(block, tpl)
+            return
+        for a in range(0, k, m):
+            self._write_slice(SampleBlock(**{f: getattr(block, f)[a:a + m]
+                                             for f in SampleBlock.__dataclass_fields__}), tpl)
+
+    def _write_slice(self, block: SampleBlock, tpl) -> None:
+        # Encode everything first (interruptible: nothing committed yet), whole slice at once.
         ns = ns_of(block.t)
         node_t = S.node_tension(block.tension)
         if self.tension_scale is None:
             self.tension_scale = S.nice_scale(1.25 * float(np.nanmax(block.tension)))
         rgba = S.tension_rgba(node_t, self.tension_scale)
         srcs, ints, fl = self._rows(block, ns, rgba, node_t)
-        tpl = self._templates(block.r.shape[1])[0]
         k = len(block)
         # the cable line (JSON, costly) only every scene_interval_s of simulated time
         last_scene = self._last_scene_t
