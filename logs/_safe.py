@@ -52,7 +52,8 @@ def fsync(f) -> None:
 class Worker:
     """A sink's writer thread.  The sink's write() only buffers; when the buffer is full it
     kicks this thread, which runs ``work`` (encode and write what is buffered) while the
-    simulator goes on: its numba blocks release the GIL, and so do the compiled encoder,
+    simulator goes on; it also runs ``work`` every ``work_interval_s`` of wall time, so that a
+    run with sparse output does not leave everything to close(): its numba blocks release the GIL, and so do the compiled encoder,
     compression and file writes, so on a second core the logging is mostly hidden.  Every
     ``interval_s`` of wall time it also runs ``flush`` (write out and fsync), so data handed to
     the sink reaches the disk within about one interval even if no further block arrives.
@@ -61,8 +62,9 @@ class Worker:
     its next write() or at close()."""
 
     def __init__(self, interval_s: float, work: Callable[[], None], flush: Callable[[], None],
-                 name: str):
+                 name: str, work_interval_s: float = 0.25):
         self._interval = float(interval_s)
+        self._work_interval = min(float(work_interval_s), self._interval)
         self._work, self._flush = work, flush
         self._kick = threading.Event()
         self._stop = threading.Event()
@@ -72,14 +74,16 @@ class Worker:
 
     def _run(self) -> None:
         next_flush = time.monotonic() + self._interval
+        next_work = time.monotonic() + self._work_interval
         while not self._stop.is_set():
-            kicked = self._kick.wait(max(0.0, next_flush - time.monotonic()))
+            kicked = self._kick.wait(max(0.0, min(next_flush, next_work) - time.monotonic()))
             if self._stop.is_set():
                 return
             try:
-                if kicked:
+                if kicked or time.monotonic() >= next_work:
                     self._kick.clear()
                     self._work()
+                    next_work = time.monotonic() + self._work_interval
                 if time.monotonic() >= next_flush:
                     self._flush()
                     next_flush = time.monotonic() + self._interval
