@@ -25,10 +25,10 @@ overhead is the median over repeats of the ratio to the run without logs of the 
 and write on their writer threads (and Rerun on its own), which the CPU figure (all threads)
 shows; on 2 cores that work overlaps the simulation.  The verdict takes the wall overhead.
 
-"I/O floor": the machine's speed at writing new file data is measured (64 MB into a new file
-in the same folder, no fsync); the files' bytes per sample divided by it is what writing these
-bytes costs at the least, whoever writes them: on a machine where it exceeds the simulator's
-time per sample, no logger of these files can stay within a limit below that ratio.  ``--full`` adds the whole default ``towline simulate`` run
+"I/O floor": the MCAP writer times its own file writes (the kernel copying the bytes into the
+page cache); the files' bytes per sample at that rate is what writing these bytes costs at the
+least, whoever writes them: where it exceeds the simulator's time per sample, no logger of
+these files can stay within a limit below that ratio, even on a core of its own.  ``--full`` adds the whole default ``towline simulate`` run
 (turn entry until settled, then the exit) for both steppers.
 """
 
@@ -109,6 +109,7 @@ def run_case(name: str, *, stepper: str = "rk4", max_time: float | None = 1500.0
     cpu: dict[str, list[float]] = {c: [] for c in CONFIGS}
     inside: dict[str, list[float]] = {c: [] for c in CONFIGS}
     size: dict[str, int] = {}
+    io_s: list[tuple[float, int]] = []  # (seconds in the .mcap's file writes, bytes), per run
     n_samples = 0
     with tempfile.TemporaryDirectory() as d:
         d = Path(d)
@@ -127,6 +128,9 @@ def run_case(name: str, *, stepper: str = "rk4", max_time: float | None = 1500.0
                 n_samples = res.status.n_samples
                 for s in sinks:
                     size[s.path.suffix[1:]] = s.path.stat().st_size
+                    w = getattr(s, "_writer", None)
+                    if w is not None:
+                        io_s.append((w.write_seconds, w.tell))
         dt_s, k_out = sim.dt, sim.k_out
     base = min(wall["none"])
     span = f"{res.status.t_end:g} s simulated, ended: {res.status.reason}"
@@ -153,29 +157,19 @@ def run_case(name: str, *, stepper: str = "rk4", max_time: float | None = 1500.0
         out[cfg + "_inside_percent"] = ins_p
     for s, b in sorted(size.items()):
         print(f"   {s:<4} file: {b / n_samples:7.0f} bytes/sample ({b / 1e6:.1f} MB)")
-    bw = write_bandwidth()
-    per = sum(size.values()) / n_samples
-    floor = per / bw * 1e6
-    print(f"   I/O floor: this machine writes new file data at {bw / 1e6:.0f} MB/s, so the "
-          f"{per:.0f} bytes/sample cost at least {floor:.1f} us/sample = "
-          f"{100 * floor * n_samples / 1e6 / base:.1f} % of the run without logs")
-    out["io_floor_percent"] = 100 * floor * n_samples / 1e6 / base
+    if io_s:
+        # the file writes themselves (the kernel copying into new page-cache memory), as timed
+        # inside the MCAP writer during these runs: median rate over the runs
+        bw = float(np.median([b / max(t, 1e-9) for t, b in io_s]))
+        per = sum(size.values()) / n_samples
+        floor = per / bw * 1e6
+        print(f"   I/O floor: in these runs the .mcap's file writes ran at {bw / 1e6:.0f} MB/s "
+              f"(a new file: the kernel fills new page-cache memory); at that rate the "
+              f"{per:.0f} bytes/sample of both files cost {floor:.1f} us/sample = "
+              f"{100 * floor * n_samples / 1e6 / base:.1f} % of the run without logs, "
+              f"whoever writes them")
+        out["io_floor_percent"] = 100 * floor * n_samples / 1e6 / base
     return out
-
-
-def write_bandwidth(nbytes: int = 64 * 1024 * 1024, piece: int = 4 * 1024 * 1024) -> float:
-    """Bytes per second at which this machine writes new data into a new file (page cache, no
-    fsync), in the temp folder the benchmark writes its logs to."""
-    data = np.random.default_rng(0).integers(0, 256, piece, dtype=np.uint8).tobytes()
-    with tempfile.TemporaryDirectory() as d:
-        p = Path(d) / "bw.bin"
-        with open(p, "wb") as f:
-            t0 = time.perf_counter()
-            for _ in range(nbytes // piece):
-                f.write(data)
-            f.flush()
-            dt = time.perf_counter() - t0
-    return nbytes / dt
 
 
 def main():

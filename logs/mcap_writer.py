@@ -21,6 +21,7 @@ sinks hold a lock).
 from __future__ import annotations
 
 import struct
+import time
 import zlib
 from collections import OrderedDict, defaultdict
 
@@ -84,6 +85,7 @@ class McapWriter:
         self._t0 = self._t1 = 0
         self._n_chunks = 0
         self._finished = False
+        self.write_seconds = 0.0  # wall time in the stream's write() (benchmarks report it)
         # the open chunk's records, in one buffer reused from chunk to chunk (fresh memory is
         # slow to touch: the encoder writes here directly, nothing is joined)
         self._buf = np.empty(self._chunk_bytes + (1 << 20), dtype=np.uint8)
@@ -91,7 +93,9 @@ class McapWriter:
 
     # -- low level
     def _write(self, b) -> None:
+        t0 = time.perf_counter()
         self._out.write(b)
+        self.write_seconds += time.perf_counter() - t0
         self._pos += len(b)
 
     def _record(self, rec) -> None:
