@@ -85,7 +85,8 @@ def _with(prefix: Path, suffix: str) -> Path:
 
 def open_sinks(out_dir_or_prefix: str | os.PathLike, *, mcap: bool = True, rrd: bool = True,
                flush_interval_s: float = 2.0, scene_interval_s: float = 10.0,
-               tension_scale: float | None = None, name: str = "run") -> list:
+               tension_scale: float | None = None, name: str = "run",
+               rrd_cable_interval_s: float = 0.0) -> list:
     """The sinks for one ``towline simulate`` run: an MCAP file and a Rerun recording at
     ``<prefix>.mcap`` / ``<prefix>.rrd`` (see :func:`check_writable` for the prefix).
 
@@ -93,7 +94,9 @@ def open_sinks(out_dir_or_prefix: str | os.PathLike, *, mcap: bool = True, rrd: 
                       most about this much);
     scene_interval_s: simulation seconds between foxglove.SceneUpdate cable lines in the MCAP;
     tension_scale:    N at the red end of the tension colours (default: 1.25 x the largest
-                      tension of the first block, rounded up to 1/2/5 x 10^k).
+                      tension of the first block, rounded up to 1/2/5 x 10^k);
+    rrd_cable_interval_s: simulation seconds between cable drawings in the .rrd (0 = every
+                      sample; see RerunSink's cable_interval_s).
     Raises InputError for an unwritable path (before anything is created)."""
     from .mcap_sink import McapSink
     from .rerun_sink import RerunSink
@@ -105,7 +108,8 @@ def open_sinks(out_dir_or_prefix: str | os.PathLike, *, mcap: bool = True, rrd: 
                               scene_interval_s=scene_interval_s, tension_scale=tension_scale))
     if rrd:
         sinks.append(RerunSink(_with(prefix, ".rrd"), flush_interval_s=flush_interval_s,
-                               tension_scale=tension_scale))
+                               tension_scale=tension_scale,
+                               cable_interval_s=rrd_cable_interval_s))
     return sinks
 
 

@@ -65,6 +65,10 @@ def register(subparsers) -> None:
                    help="where the run's logs go: a directory (default runs/, files named "
                         "<case>-<UTC time>.mcap/.rrd) or a file prefix")
     o.add_argument("--no-logs", dest="no_logs", action="store_true", help="write no logs")
+    o.add_argument("--rrd-cable-interval", dest="rrd_cable_interval", metavar="T",
+                   help="in the Rerun recording, draw the cable at most once per T of simulated "
+                        "time (e.g. 0.1s; default: every sample); the plots, the body and the "
+                        "vehicle frame keep every sample, the MCAP file keeps everything")
     o.add_argument("--json", nargs="?", const="-", metavar="FILE",
                    help="write the summary as JSON (SI) to FILE, or to stdout if no FILE")
     o.add_argument("--no-progress", dest="no_progress", action="store_true",
@@ -98,7 +102,20 @@ def _make_sinks(args, meta) -> list:
     """The sample sinks of this run: an MCAP file and a Rerun recording (logs/)."""
     from logs.cli import open_sinks
 
-    return open_sinks(args._log_prefix)
+    return open_sinks(args._log_prefix, rrd_cable_interval_s=args._rrd_cable_interval)
+
+
+def _rrd_cable_interval(args) -> float:
+    """--rrd-cable-interval in s (0 = every sample), checked before anything is computed."""
+    from towline.units import parse
+
+    v = getattr(args, "rrd_cable_interval", None)
+    if v is None:
+        return 0.0
+    t = parse(v, "time", "--rrd-cable-interval")
+    if not math.isfinite(t) or t < 0:
+        raise InputError("--rrd-cable-interval", v, "a time >= 0, e.g. 0.1s")
+    return t
 
 
 def _opt_overrides(args) -> dict[str, Any]:
@@ -224,6 +241,7 @@ def cmd_simulate(args, sinks_hook=None) -> int:
     from towline.scenario import scenario_from_args
 
     over = _opt_overrides(args)
+    args._rrd_cable_interval = _rrd_cable_interval(args)
     args._log_prefix = None if args.no_logs else _log_prefix(args)
     if args.restart:
         keep = {k: over[k] for k in ("max_time", "tol", "step_tol") if k in over}

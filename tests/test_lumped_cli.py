@@ -74,6 +74,8 @@ def test_simulate_text_summary_and_restart(scen, tmp_path, capsys):
     (["--set", "lumped.colour=3"], "lumped.colour"),
     (["--set", "path.start=sideways"], "path.start"),
     (["--restart", "/nonexistent/ck.npz"], "--restart"),
+    (["--rrd-cable-interval=-1s"], "--rrd-cable-interval"),
+    (["--rrd-cable-interval", "3kn"], "--rrd-cable-interval"),
 ])
 def test_bad_input_exit_2_one_line(argv, field, capsys):
     rc = main(["simulate", "--no-progress", *argv])
@@ -89,3 +91,25 @@ def test_bad_leg_in_scenario_file(tmp_path, capsys):
     rc = main(["simulate", "--scenario", str(p), "--no-progress"])
     err = capsys.readouterr().err
     assert rc == 2 and "path.legs[0].kind" in err and len(err.strip().splitlines()) == 1
+
+
+def test_rrd_cable_interval_thins_only_the_cable(scen, tmp_path, capsys):
+    """--rrd-cable-interval 2s at 0.5 s output: the .rrd draws the cable once per 2 s of
+    simulated time (and at the last sample) while the body keeps every sample; the MCAP file
+    keeps every sample."""
+    from rerun.chunk import RrdReader
+
+    from logs.mcap_reader import read_mcap
+
+    def rows(path, entity, column):
+        return sum(ch.num_rows for ch in RrdReader(path).stream()
+                   if ch.entity_path == entity and column in ch.to_record_batch().schema.names)
+
+    rc = main(["simulate", "--scenario", str(scen), "--max-time", "20s", "--no-progress",
+               "--rrd-cable-interval", "2s", "--out", str(tmp_path / "run")])
+    assert rc in (0, 1), capsys.readouterr().err
+    n = read_mcap(tmp_path / "run.mcap").n_samples
+    n_cable = rows(tmp_path / "run.rrd", "/world/cable", "LineStrips3D:strips")
+    n_body = rows(tmp_path / "run.rrd", "/world/body", "Points3D:positions")
+    assert n_body == n == 41  # 0 .. 20 s every 0.5 s
+    assert n_cable == 11  # 0, 2, ..., 18 s and the last sample (20 s)
