@@ -31,6 +31,12 @@ output_interval = "0.5s"
 """
 
 
+@pytest.fixture(autouse=True)
+def _in_tmp(tmp_path, monkeypatch):
+    """Runs without --out write their logs to ./runs: keep them out of the checkout."""
+    monkeypatch.chdir(tmp_path)
+
+
 @pytest.fixture
 def scen(tmp_path):
     p = tmp_path / "small.toml"
