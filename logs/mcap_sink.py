@@ -6,7 +6,8 @@ of :class:`logs.mcap_writer.McapWriter` at once.  A chunk is normally closed onl
 (``chunk_bytes``); to bound what a killed process loses, a flusher thread closes the open chunk,
 writes it and fsyncs the file every ``flush_interval_s`` seconds of wall time.  A SIGKILLed run
 thus loses at most the last interval; the reader (:mod:`logs.mcap_reader`) recovers every
-complete chunk of a file without a summary.
+complete chunk of a file without a summary.  The finished file is closed, not fsynced (see
+close()).
 """
 
 from __future__ import annotations
@@ -433,7 +434,10 @@ class McapSink:
                     raise self._failed(e) from e
                 self.n_flushed = self.n_written
             finally:
-                fsync(self._file)
+                # handed to the operating system, not fsynced: a killed process cannot lose it,
+                # and like the data between periodic flushes only a machine that goes down in
+                # the next seconds could (an fsync of the last interval's megabytes here would
+                # be a tenth of a second on the run's thread)
                 try:
                     self._file.close()
                 except OSError:  # a full disk: already reported by the write that failed
