@@ -110,6 +110,7 @@ def run_case(name: str, *, stepper: str = "rk4", max_time: float | None = 1500.0
     inside: dict[str, list[float]] = {c: [] for c in CONFIGS}
     size: dict[str, int] = {}
     io_s: list[tuple[float, int]] = []  # (seconds in the .mcap's file writes, bytes), per run
+    parts: list[dict[str, float]] = []  # the MCAP writer thread's seconds by task, per run
     n_samples = 0
     with tempfile.TemporaryDirectory() as d:
         d = Path(d)
@@ -130,7 +131,8 @@ def run_case(name: str, *, stepper: str = "rk4", max_time: float | None = 1500.0
                     size[s.path.suffix[1:]] = s.path.stat().st_size
                     w = getattr(s, "_writer", None)
                     if w is not None:
-                        io_s.append((w.write_seconds, w.tell))
+                        io_s.append((w.seconds["write"], w.tell))
+                        parts.append({"encode": s.encode_seconds, **w.seconds})
         dt_s, k_out = sim.dt, sim.k_out
     base = min(wall["none"])
     span = f"{res.status.t_end:g} s simulated, ended: {res.status.reason}"
@@ -169,6 +171,11 @@ def run_case(name: str, *, stepper: str = "rk4", max_time: float | None = 1500.0
               f"{100 * floor * n_samples / 1e6 / base:.1f} % of the run without logs, "
               f"whoever writes them")
         out["io_floor_percent"] = 100 * floor * n_samples / 1e6 / base
+    if parts:
+        med = {k: float(np.median([p[k] for p in parts])) for k in parts[0]}
+        print("   MCAP writer (wall time on its thread, median over runs): " + ", ".join(
+            f"{k} {1e6 * v / n_samples:.1f}" for k, v in med.items())
+            + f" us/sample (the simulator: {1e6 * base / n_samples:.1f})")
     return out
 
 

@@ -17,6 +17,7 @@ import math
 import os
 import struct
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -170,6 +171,7 @@ class McapSink:
         self.n_written = 0  # samples handed to the writer
         self.n_flushed = 0  # samples known to be on disk
         self.bytes_written = 0
+        self.encode_seconds = 0.0  # wall time in preparing and encoding messages (benchmarks)
 
     # -- SampleSink ------------------------------------------------------------------------
     def open(self, meta: RunMeta) -> None:
@@ -343,12 +345,14 @@ class McapSink:
 
     def _write_slice(self, block: SampleBlock, tpl) -> None:
         # Encode everything first (interruptible: nothing committed yet), whole slice at once.
+        t_enc = time.perf_counter()
         ns = ns_of(block.t)
         node_t = S.node_tension(block.tension)
         if self.tension_scale is None:
             self.tension_scale = S.nice_scale(1.25 * float(np.nanmax(block.tension)))
         rgba = S.tension_rgba(node_t, self.tension_scale)
         srcs, ints, fl = self._rows(block, ns, rgba, node_t)
+        t_enc = time.perf_counter() - t_enc
         k = len(block)
         # the cable line (JSON, costly) only every scene_interval_s of simulated time
         last_scene = self._last_scene_t
@@ -363,7 +367,9 @@ class McapSink:
             # straight into the open chunk's buffer (committed only when complete)
             sc = b"".join(scenes)
             view = w.reserve(k * tpl.max_sample_bytes + SCRATCH + len(sc))
+            t0 = time.perf_counter()
             buf, ch, off, lt = tpl.encode(srcs, ints, fl, _I_NS, view)
+            self.encode_seconds += t_enc + time.perf_counter() - t0
             nb = buf.shape[0]
             if scenes:
                 view[nb:nb + len(sc)] = np.frombuffer(sc, dtype=np.uint8)

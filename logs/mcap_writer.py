@@ -85,7 +85,9 @@ class McapWriter:
         self._t0 = self._t1 = 0
         self._n_chunks = 0
         self._finished = False
-        self.write_seconds = 0.0  # wall time in the stream's write() (benchmarks report it)
+        # wall time (s) spent compressing, checksumming and in the stream's write(): the
+        # benchmark reports them per sample
+        self.seconds = {"compress": 0.0, "checksum": 0.0, "write": 0.0}
         # the open chunk's records, in one buffer reused from chunk to chunk (fresh memory is
         # slow to touch: the encoder writes here directly, nothing is joined)
         self._buf = np.empty(self._chunk_bytes + (1 << 20), dtype=np.uint8)
@@ -95,7 +97,7 @@ class McapWriter:
     def _write(self, b) -> None:
         t0 = time.perf_counter()
         self._out.write(b)
-        self.write_seconds += time.perf_counter() - t0
+        self.seconds["write"] += time.perf_counter() - t0
         self._pos += len(b)
 
     def _record(self, rec) -> None:
@@ -205,9 +207,13 @@ class McapWriter:
         if self._c_msgs == 0:
             return
         data = memoryview(self._buf[:self._size])
+        t0 = time.perf_counter()
         comp = self._compress(data)
-        name = self._compression.encode()
+        t1 = time.perf_counter()
         crc = zlib.crc32(data)
+        self.seconds["compress"] += t1 - t0
+        self.seconds["checksum"] += time.perf_counter() - t1
+        name = self._compression.encode()
         body_len = 8 + 8 + 8 + 4 + 4 + len(name) + 8 + len(comp)
         start = self._pos
         self._write(struct.pack("<BQQQQI", Opcode.CHUNK, body_len, self._c_t0, self._c_t1,
