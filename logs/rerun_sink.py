@@ -1,6 +1,7 @@
 """Rerun sink: a .rrd recording with a ready layout (embedded blueprint), written while the run
-goes (Rerun's file sink streams; a flusher thread pushes the batcher out every interval so a
-killed run leaves a readable, footer-less .rrd; close() writes the footer).
+goes (Rerun's file sink streams; the sink's writer thread sends what is buffered and pushes
+Rerun's batcher out every interval, so a killed run leaves a readable, footer-less .rrd;
+close() writes the footer).
 
 Entities (timeline ``sim_time``, a duration in s):
   world/cable            LineStrips3D, one 2-point strip per segment, coloured by tension (every
