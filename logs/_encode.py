@@ -2,12 +2,11 @@
 
 Why: at dense output (a sample every RK4 step, ~9 us of simulation at 41 nodes) Python-level
 encoding (slices, joins, string formatting: ~30 us a sample) cost several times the simulation.
-Here each message kind is a *template*: a short program of parts (literal bytes, raw bytes copied
-from a per-sample byte row, a protobuf varint or timestamp, a JSON number or integer).  The
-kernel runs every template for every sample straight into one byte buffer, MCAP record header
-included, and returns the message index (channel, offset, log time) as arrays.  It holds no
-Python objects, so it runs with the GIL released (``nogil``): on a sink's writer thread it
-overlaps the simulator, whose numba blocks release the GIL too.
+:func:`encode_samples` writes the six messages of every sample of a block (full state, two JSON
+series, point cloud, two transforms) straight into one byte buffer, MCAP record headers
+included, reading the block's arrays directly, and returns the message index (channel, offset,
+log time) as arrays.  It holds no Python objects, so it runs with the GIL released (``nogil``):
+on a sink's writer thread it overlaps the simulator, whose numba blocks release the GIL too.
 
 The bytes are those of the per-sample encoders in :mod:`logs.schemas` (tests check protobuf
 messages byte for byte).  JSON numbers are written like C's ``%.9g`` (9 significant digits;
@@ -18,25 +17,33 @@ in the protobuf full-state channel.  Times are integer ns (MCAP log time = simul
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from towline.jit import njit
 
-# part opcodes: (op, a, b, c)
-OP_LIT = 0     # literal bytes lits[a:a+b]
-OP_RAW = 1     # srcs[a][i, b:b+c]: raw bytes of the sample's row (a = 0 or 1)
-OP_VARINT = 2  # protobuf varint of ints[i, a] (two's complement for negatives)
-OP_TS = 3      # protobuf field 1 google.protobuf.Timestamp {1: ints[i, a], 2: ints[i, b]}
-OP_G9 = 4      # JSON number of floats[i, a] like %.9g, or null if not finite
-OP_INT = 5     # decimal integer ints[i, a]
-OP_SECS = 6    # decimal seconds of the ns count ints[i, a] (>= 0): "12.5", exact
-
-_MAX_BYTES = {OP_VARINT: 10, OP_TS: 2 + 1 + 10 + 1 + 10, OP_G9: 24, OP_INT: 20, OP_SECS: 32}
 RECORD_HEAD = 31  # opcode 1, length 8, channel 2, sequence 4, log time 8, publish time 8
 SCRATCH = 64  # slack at the end of an output buffer (the number formatter's scratch digits)
-_P10 = 10.0 ** np.arange(0, 309)
+P10 = 10.0 ** np.arange(0, 309)  # the number formatter's powers of ten
+
+
+@intrinsic
+def _memcpy(typingctx, dst, dst_off, src, src_off, nbytes):
+    """Copy nbytes from byte src_off of the C-contiguous uint8 array src to byte dst_off of
+    dst (LLVM's memcpy: numba's slice assignment checks for overlap and is ~4x slower on the
+    kilobyte rows here).  The ranges must not overlap; the caller keeps them in bounds."""
+    sig = types.void(dst, types.intp, src, types.intp, types.intp)
+
+    def codegen(context, builder, signature, args):
+        d, do, sr, so, nb = args
+        da = context.make_array(signature.args[0])(context, builder, d)
+        sa = context.make_array(signature.args[2])(context, builder, sr)
+        cgutils.raw_memcpy(builder, builder.gep(da.data, [do]), builder.gep(sa.data, [so]),
+                           nb, 1)
+
+    return sig, codegen
 
 
 @njit(inline="always")
@@ -200,76 +207,203 @@ def _put_secs(out, p, ns):
     return p
 
 
+@njit(inline="always")
+def _head(out, p, ch, lt):
+    """An MCAP Message record header at p (its length is filled in by _end); returns p after."""
+    out[p] = 5
+    out[p + 9] = ch & 0xFF
+    out[p + 10] = (ch >> 8) & 0xFF
+    for q in range(11, 15):
+        out[p + q] = 0
+    _put_u64(out, p + 15, lt)
+    _put_u64(out, p + 23, lt)
+    return p + RECORD_HEAD
+
+
+@njit(inline="always")
+def _end(out, start, p):
+    _put_u64(out, start + 1, p - start - 9)  # record length after opcode + length
+
+
+@njit(inline="always")
+def _lit(out, p, lits, lit_off, j):
+    a = lit_off[j, 0]
+    b = lit_off[j, 1]
+    if b <= 16:  # a short loop costs less than a call
+        for q in range(b):
+            out[p + q] = lits[a + q]
+    else:
+        _memcpy(out, p, lits, a, b)
+    return p + b
+
+
+@njit(inline="always")
+def _raw(out, p, src, i, a, c):
+    """Bytes [a, a+c) of row i of the C-contiguous uint8 matrix src."""
+    if c <= 16:
+        for q in range(c):
+            out[p + q] = src[i, a + q]
+    else:
+        _memcpy(out, p, src, i * src.shape[1] + a, c)
+    return p + c
+
+
+@njit(inline="always")
+def _ts(out, p, sec, nsec):
+    """Protobuf field 1, google.protobuf.Timestamp {1: sec, 2: nsec} (both always written)."""
+    out[p] = 0x0A
+    out[p + 1] = 2 + _varint_len(sec) + _varint_len(nsec)
+    out[p + 2] = 0x08
+    p = _put_varint(out, p + 3, sec)
+    out[p] = 0x10
+    return _put_varint(out, p + 1, nsec)
+
+
+# the literal pieces encode_samples needs, in this order (see logs.mcap_sink.sample_literals)
+L_STATE_N, L_STATE_V, L_STATE_T, L_STATE_VP, L_STATE_VV = range(5)
+L_SER = 5  # 10 pieces: '{"timestamp":{"sec":', ',"nsec":', '},"t_s":', 6 x ',"key":', ',"leg":'
+L_VEH = 15  # 11 pieces: '{"timestamp":{"sec":', ',"nsec":', '}', 8 x ',"key":'
+L_PC_HEAD = 26
+L_TF_V, L_TF_B = 27, 28
+N_LITERALS = 29
+# columns of the scalar matrix sc (float64, raw-copied): see logs.mcap_sink
+SC_T, SC_H, SC_BR, SC_DEPTH, SC_TOP, SC_LAG, SC_CONV, SC_QV, SC_QB = 0, 1, 2, 3, 4, 5, 6, 7, 11
+N_SC = 15
+N_JSON = 14  # JSON values per sample: 6 of the series, 8 of the vehicle
+
+
 @njit(nogil=True)
-def encode_block(ops, tpl_start, tpl_chan, lits, src0, w0, src1, w1, ints, floats, ns_col, p10,
-                 out, msg_ch, msg_off, msg_lt):
-    """Every template (ops[tpl_start[j]:tpl_start[j+1]], channel tpl_chan[j]) for every sample
-    i (rows i of the byte sources src0, src1 (flat, rows of w0, w1 bytes), of ints and floats)
-    as MCAP Message records (opcode 5; sequence 0; log time = publish time = ints[i, ns_col]
-    ns) into out from 0.  Message m's channel, record offset and log time go to msg_ch[m],
-    msg_off[m], msg_lt[m] (m = i * n_templates + j).  Returns the bytes written."""
-    k = ints.shape[0]
-    nt = tpl_chan.shape[0]
+def encode_samples(out, msg_ch, msg_off, msg_lt, chans, lits, lit_off, ns, leg, r, r_u8, v_u8,
+                   ten, ten_u8, sc_u8, vp_u8, vv_u8, js, ramp, scale, p10):
+    """The six MCAP Message records of every sample i of a block, into out from 0: the full
+    state (towline.CableState), the series and vehicle JSON, the cable's foxglove.PointCloud,
+    and the world -> vehicle and world -> body foxglove.FrameTransforms (channels chans[0..4],
+    the transforms both on chans[4]); bytes as schemas.cable_state, series_json, vehicle_json,
+    point_clouds and frame_transform give.  Log time = publish time = ns[i].
+
+    r (k, n, 3) m and ten (k, n-1) N: node positions and segment tensions; *_u8: the same
+    float64 rows as bytes (r_u8 (k, 24n), v_u8 (k, 24n), ten_u8 (k, 8(n-1)), vp_u8 and vv_u8
+    (k, 24), sc_u8 (k, 8 N_SC)); js (k, N_JSON) the JSON values; ramp (m+1, 4) uint8: the
+    tension colour at tension / scale = j / m (schemas.tension_rgba).  Message 6i + j has its
+    channel, record offset and log time in msg_ch, msg_off, msg_lt.  Returns the bytes written."""
+    k = ns.shape[0]
+    n = r.shape[1]
+    steps = ramp.shape[0] - 1
+    pf = np.empty(5 * n, dtype=np.float32)  # one sample's points (see foxglove.PointCloud)
+    pfu = pf.view(np.uint8)
     p = 0
     for i in range(k):
-        lt = ints[i, ns_col]
-        for j in range(nt):
-            m = i * nt + j
-            msg_ch[m] = tpl_chan[j]
-            msg_off[m] = p
-            msg_lt[m] = lt
+        lt = ns[i]
+        sec = lt // 1_000_000_000
+        nsec = lt % 1_000_000_000
+        m0 = 6 * i
+        for j in range(6):
+            msg_lt[m0 + j] = lt
+            msg_ch[m0 + j] = chans[min(j, 4)]
+        # towline.CableState
+        msg_off[m0] = p
+        start = p
+        p = _head(out, p, chans[0], lt)
+        out[p] = 0x09
+        p = _raw(out, p + 1, sc_u8, i, 8 * SC_T, 8)
+        p = _lit(out, p, lits, lit_off, L_STATE_N)  # n; r's key and length
+        p = _raw(out, p, r_u8, i, 0, 24 * n)
+        p = _lit(out, p, lits, lit_off, L_STATE_V)
+        p = _raw(out, p, v_u8, i, 0, 24 * n)
+        p = _lit(out, p, lits, lit_off, L_STATE_T)
+        p = _raw(out, p, ten_u8, i, 0, 8 * (n - 1))
+        p = _lit(out, p, lits, lit_off, L_STATE_VP)
+        p = _raw(out, p, vp_u8, i, 0, 24)
+        p = _lit(out, p, lits, lit_off, L_STATE_VV)
+        p = _raw(out, p, vv_u8, i, 0, 24)
+        for key, col in ((0x41, SC_H), (0x49, SC_BR), (0x51, SC_DEPTH), (0x59, SC_TOP),
+                         (0x61, SC_LAG), (0x69, SC_CONV)):
+            out[p] = key
+            p = _raw(out, p + 1, sc_u8, i, 8 * col, 8)
+        out[p] = 0x70
+        p = _put_varint(out, p + 1, leg[i])
+        _end(out, start, p)
+        # towline.Series (JSON)
+        msg_off[m0 + 1] = p
+        start = p
+        p = _head(out, p, chans[1], lt)
+        p = _lit(out, p, lits, lit_off, L_SER)
+        p = _put_int(out, p, sec)
+        p = _lit(out, p, lits, lit_off, L_SER + 1)
+        p = _put_int(out, p, nsec)
+        p = _lit(out, p, lits, lit_off, L_SER + 2)
+        p = _put_secs(out, p, lt)
+        for j in range(6):
+            p = _lit(out, p, lits, lit_off, L_SER + 3 + j)
+            p = _put_g(out, p, js[i, j], 9, p10)
+        p = _lit(out, p, lits, lit_off, L_SER + 9)
+        p = _put_int(out, p, leg[i])
+        out[p] = 125  # '}'
+        p += 1
+        _end(out, start, p)
+        # towline.Vehicle (JSON)
+        msg_off[m0 + 2] = p
+        start = p
+        p = _head(out, p, chans[2], lt)
+        p = _lit(out, p, lits, lit_off, L_VEH)
+        p = _put_int(out, p, sec)
+        p = _lit(out, p, lits, lit_off, L_VEH + 1)
+        p = _put_int(out, p, nsec)
+        p = _lit(out, p, lits, lit_off, L_VEH + 2)
+        for j in range(8):
+            p = _lit(out, p, lits, lit_off, L_VEH + 3 + j)
+            p = _put_g(out, p, js[i, 6 + j], 9, p10)
+        out[p] = 125
+        p += 1
+        _end(out, start, p)
+        # foxglove.PointCloud: per node x, y, z, tension (float32), RGBA
+        msg_off[m0 + 3] = p
+        start = p
+        p = _head(out, p, chans[3], lt)
+        p = _ts(out, p, sec, nsec)
+        p = _lit(out, p, lits, lit_off, L_PC_HEAD)
+        for a in range(n):  # the points in pf (float32 x, y, z, tension + 4 colour bytes)
+            pf[5 * a] = r[i, a, 0]
+            pf[5 * a + 1] = r[i, a, 1]
+            pf[5 * a + 2] = r[i, a, 2]
+            if a == 0:
+                tn = ten[i, 0]
+            elif a == n - 1:
+                tn = ten[i, n - 2]
+            else:
+                tn = 0.5 * (ten[i, a] + ten[i, a - 1])
+            pf[5 * a + 3] = tn
+            x = tn / scale
+            if x != x:
+                x = 0.0
+            y = np.rint(x * steps)
+            ci = 0 if y <= 0.0 else (steps if y >= steps else int(y))
+            for q in range(4):
+                pfu[20 * a + 16 + q] = ramp[ci, q]
+        _memcpy(out, p, pfu, 0, 20 * n)
+        p += 20 * n
+        _end(out, start, p)
+        # foxglove.FrameTransform world -> vehicle, world -> body
+        for j in range(2):
+            msg_off[m0 + 4 + j] = p
             start = p
-            out[p] = 5
-            ch = tpl_chan[j]
-            out[p + 9] = ch & 0xFF
-            out[p + 10] = (ch >> 8) & 0xFF
-            for q in range(11, 15):
-                out[p + q] = 0
-            _put_u64(out, p + 15, lt)
-            _put_u64(out, p + 23, lt)
-            p += RECORD_HEAD
-            for o in range(tpl_start[j], tpl_start[j + 1]):
-                op = ops[o, 0]
-                a = ops[o, 1]
-                b = ops[o, 2]
-                if op == OP_LIT:
-                    if b <= 16:  # a short loop costs less than a slice
-                        for q in range(b):
-                            out[p + q] = lits[a + q]
-                    else:
-                        out[p:p + b] = lits[a:a + b]
-                    p += b
-                elif op == OP_RAW:
-                    c = ops[o, 3]
-                    if a == 0:
-                        s0 = i * w0 + b
-                        if c <= 16:
-                            for q in range(c):
-                                out[p + q] = src0[s0 + q]
-                        else:
-                            out[p:p + c] = src0[s0:s0 + c]
-                    else:
-                        s1 = i * w1 + b
-                        out[p:p + c] = src1[s1:s1 + c]
-                    p += c
-                elif op == OP_VARINT:
-                    p = _put_varint(out, p, ints[i, a])
-                elif op == OP_TS:
-                    sec = ints[i, a]
-                    nsec = ints[i, b]
-                    out[p] = 0x0A
-                    out[p + 1] = 2 + _varint_len(sec) + _varint_len(nsec)
-                    out[p + 2] = 0x08
-                    p = _put_varint(out, p + 3, sec)
-                    out[p] = 0x10
-                    p = _put_varint(out, p + 1, nsec)
-                elif op == OP_G9:
-                    p = _put_g(out, p, floats[i, a], 9, p10)
-                elif op == OP_INT:
-                    p = _put_int(out, p, ints[i, a])
-                else:  # OP_SECS
-                    p = _put_secs(out, p, ints[i, a])
-            _put_u64(out, start + 1, p - start - 9)  # record length after opcode + length
+            p = _head(out, p, chans[4], lt)
+            p = _ts(out, p, sec, nsec)
+            p = _lit(out, p, lits, lit_off, L_TF_V + j)  # frames, translation's key, length
+            for c in range(3):
+                out[p] = 0x09 + 8 * c
+                if j == 0:
+                    p = _raw(out, p + 1, vp_u8, i, 8 * c, 8)
+                else:
+                    p = _raw(out, p + 1, r_u8, i, 8 * c, 8)  # node 0: the body
+            out[p] = 0x2A
+            out[p + 1] = 0x24
+            p += 2
+            q0 = SC_QV if j == 0 else SC_QB
+            for c in range(4):
+                out[p] = 0x09 + 8 * c
+                p = _raw(out, p + 1, sc_u8, i, 8 * (q0 + c), 8)
+            _end(out, start, p)
     return p
 
 
@@ -285,119 +419,12 @@ def format_g(values, prec, p10, out):
     return ends
 
 
-# ---------------------------------------------------------------------------- templates
-
-
-class Templates:
-    """Message templates built in Python: add parts with the methods, then :meth:`freeze`."""
-
-    def __init__(self):
-        self._ops: list[tuple[int, int, int, int]] = []
-        self._starts: list[int] = [0]
-        self._chans: list[int] = []
-        self._lits = bytearray()
-        self._max: list[int] = []
-        self._cur_max = 0
-
-    # parts of the template in progress
-    def lit(self, b: bytes | str) -> Templates:
-        b = b.encode() if isinstance(b, str) else bytes(b)
-        if b:
-            if self._ops and self._ops[-1][0] == OP_LIT and len(self._ops) > self._starts[-1] \
-                    and self._ops[-1][1] + self._ops[-1][2] == len(self._lits):
-                op, a, n, c = self._ops[-1]  # merge with the previous literal
-                self._ops[-1] = (op, a, n + len(b), c)
-            else:
-                self._ops.append((OP_LIT, len(self._lits), len(b), 0))
-            self._lits += b
-            self._cur_max += len(b)
-        return self
-
-    def raw(self, src: int, offset: int, nbytes: int) -> Templates:
-        self._ops.append((OP_RAW, int(src), int(offset), int(nbytes)))
-        self._cur_max += int(nbytes)
-        return self
-
-    def _val(self, op: int, a: int, b: int = 0) -> Templates:
-        self._ops.append((op, int(a), int(b), 0))
-        self._cur_max += _MAX_BYTES[op]
-        return self
-
-    def varint(self, col: int) -> Templates:
-        return self._val(OP_VARINT, col)
-
-    def timestamp(self, sec_col: int, nsec_col: int) -> Templates:
-        return self._val(OP_TS, sec_col, nsec_col)
-
-    def g9(self, col: int) -> Templates:
-        return self._val(OP_G9, col)
-
-    def integer(self, col: int) -> Templates:
-        return self._val(OP_INT, col)
-
-    def secs(self, ns_col: int) -> Templates:
-        return self._val(OP_SECS, ns_col)
-
-    def end(self, channel: int) -> Templates:
-        """Close the template in progress: its messages go to ``channel``."""
-        self._starts.append(len(self._ops))
-        self._chans.append(int(channel))
-        self._max.append(self._cur_max)
-        self._cur_max = 0
-        return self
-
-    def freeze(self) -> FrozenTemplates:
-        return FrozenTemplates(
-            ops=np.array(self._ops, dtype=np.int64).reshape(-1, 4),
-            starts=np.array(self._starts, dtype=np.int64),
-            chans=np.array(self._chans, dtype=np.int64),
-            lits=np.frombuffer(bytes(self._lits) or b"\0", dtype=np.uint8).copy(),
-            max_sample_bytes=sum(self._max) + RECORD_HEAD * len(self._chans))
-
-
-@dataclass(frozen=True)
-class FrozenTemplates:
-    ops: np.ndarray
-    starts: np.ndarray
-    chans: np.ndarray
-    lits: np.ndarray
-    max_sample_bytes: int  # an upper bound of one sample's records
-
-    @property
-    def n(self) -> int:
-        return int(self.chans.shape[0])
-
-    def encode(self, srcs: tuple[np.ndarray, ...], ints: np.ndarray, floats: np.ndarray,
-               ns_col: int, out: np.ndarray | None = None):
-        """(bytes buffer (uint8 view of the records), channel, offset, log time per message)
-        for k samples: srcs are (k, w) uint8 C-contiguous rows, ints (k, mi) int64, floats
-        (k, mf) float64."""
-        k = ints.shape[0]
-        need = k * self.max_sample_bytes + SCRATCH
-        if out is None or out.shape[0] < need:
-            out = np.empty(need, dtype=np.uint8)
-        m = k * self.n
-        ch = np.empty(m, dtype=np.int64)
-        off = np.empty(m, dtype=np.int64)
-        lt = np.empty(m, dtype=np.int64)
-        if len(srcs) not in (1, 2):
-            raise ValueError("encode: one or two byte sources")
-        s0 = np.ascontiguousarray(srcs[0], dtype=np.uint8)
-        s1 = np.ascontiguousarray(srcs[-1], dtype=np.uint8)
-        nb = encode_block(self.ops, self.starts, self.chans, self.lits, s0.reshape(-1),
-                          s0.shape[1], s1.reshape(-1), s1.shape[1],
-                          np.ascontiguousarray(ints, dtype=np.int64),
-                          np.ascontiguousarray(floats, dtype=np.float64), ns_col, _P10, out,
-                          ch, off, lt)
-        return out[:nb], ch, off, lt
-
-
 def g_texts(values, prec: int = 9) -> list[str]:
     """The formatter alone: each value as the JSON number (or null) :func:`encode_block`
     writes."""
     v = np.ascontiguousarray(values, dtype=np.float64).reshape(-1)
     out = np.empty(24 * v.shape[0] + SCRATCH, dtype=np.uint8)
-    ends = format_g(v, prec, _P10, out)
+    ends = format_g(v, prec, P10, out)
     raw = out.tobytes()
     starts = np.concatenate([[0], ends[:-1]])
     return [raw[a:b].decode() for a, b in zip(starts.tolist(), ends.tolist())]

@@ -25,7 +25,8 @@ import numpy as np
 from lumped.stream import RunMeta, RunStatus, SampleBlock
 
 from . import schemas as S
-from ._encode import SCRATCH, Templates
+from . import _encode as E
+from ._encode import SCRATCH
 from ._safe import BlockBuffer, Worker, defer_sigint, fsync
 from .errors import LogWriteError
 from .mcap_writer import McapWriter
@@ -58,84 +59,44 @@ def _dumps(x) -> str:
     return json.dumps(x, default=_jsonable, allow_nan=True)
 
 
-class _Layout:
-    """Byte offsets of the float64 columns of one sample's row (see McapSink._rows)."""
-
-    def __init__(self, n: int):
-        self.off: dict[str, tuple[int, int]] = {}
-        p = 0
-        for name, w in (("t", 1), ("r", 3 * n), ("v", 3 * n), ("tension", n - 1),
-                        ("vehicle_pos", 3), ("vehicle_vel", 3), ("vehicle_heading", 1),
-                        ("body_radius", 1), ("body_depth", 1), ("top_tension", 1),
-                        ("lag_angle", 1), ("convergence", 1), ("q_vehicle", 4),
-                        ("body_pos", 3), ("q_body", 4)):
-            self.off[name] = (8 * p, 8 * w)
-            p += w
-        self.width = p
-
-    def __getitem__(self, name: str) -> tuple[int, int]:
-        return self.off[name]
-
-
-# integer and float columns of the compiled encoder
-_I_NS, _I_SEC, _I_NSEC, _I_LEG = range(4)
 _SERIES_F = ("body_radius_m", "body_depth_m", "top_tension_N", "lag_angle_rad", "lag_angle_deg",
              "convergence")
 _VEHICLE_F = ("x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s", "heading_rad", "heading_deg")
-_SRC_F64, _SRC_POINTS = 0, 1
 
 
-def _pb_double(t: Templates, key: bytes, lay: _Layout, name: str, j: int = 0) -> None:
-    t.lit(key).raw(_SRC_F64, lay[name][0] + 8 * j, 8)
-
-
-def build_templates(n: int, ch: dict[str, int]) -> tuple[Templates, _Layout]:
-    """The per-sample messages (state, series, vehicle, points, /tf vehicle, /tf body) as
-    templates for the compiled encoder; bytes equal to schemas.cable_state, series_json,
-    vehicle_json, point_clouds and frame_transform."""
+def sample_literals(n: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """The constant pieces of a sample's six messages for n nodes, in the order
+    logs._encode.encode_samples reads them: (bytes as uint8, (offset, length) per piece, an
+    upper bound of one sample's record bytes)."""
     from . import _pb
 
-    lay = _Layout(n)
-    t = Templates()
-    # towline.CableState (schemas.cable_state)
-    _pb_double(t, b"\x09", lay, "t")
-    t.lit(_pb.f_varint(2, n))
-    for num, name in ((3, "r"), (4, "v"), (5, "tension"), (6, "vehicle_pos"), (7, "vehicle_vel")):
-        o, w = lay[name]
-        t.lit(_pb.key(num, 2) + _pb.varint(w)).raw(_SRC_F64, o, w)
-    for key, name in ((b"\x41", "vehicle_heading"), (b"\x49", "body_radius"),
-                      (b"\x51", "body_depth"), (b"\x59", "top_tension"), (b"\x61", "lag_angle"),
-                      (b"\x69", "convergence")):
-        _pb_double(t, key, lay, name)
-    t.lit(b"\x70").varint(_I_LEG).end(ch["state"])
-    # towline.Series (JSON)
-    t.lit('{"timestamp":{"sec":').integer(_I_SEC).lit(',"nsec":').integer(_I_NSEC)
-    t.lit('},"t_s":').secs(_I_NS)
-    for j, name in enumerate(_SERIES_F):
-        t.lit(f',"{name}":').g9(j)
-    t.lit(',"leg":').integer(_I_LEG).lit("}").end(ch["series"])
-    # towline.Vehicle (JSON)
-    t.lit('{"timestamp":{"sec":').integer(_I_SEC).lit(',"nsec":').integer(_I_NSEC).lit("}")
-    for j, name in enumerate(_VEHICLE_F):
-        t.lit(f',"{name}":').g9(len(_SERIES_F) + j)
-    t.lit("}").end(ch["vehicle"])
-    # foxglove.PointCloud (schemas.point_clouds)
-    per = n * S.POINT_STRIDE
-    t.timestamp(_I_SEC, _I_NSEC).lit(
+    pieces = [
+        _pb.f_varint(2, n) + _pb.key(3, 2) + _pb.varint(24 * n),
+        _pb.key(4, 2) + _pb.varint(24 * n),
+        _pb.key(5, 2) + _pb.varint(8 * (n - 1)),
+        _pb.key(6, 2) + _pb.varint(24),
+        _pb.key(7, 2) + _pb.varint(24),
+        b'{"timestamp":{"sec":', b',"nsec":', b'},"t_s":',
+        *[f',"{k}":'.encode() for k in _SERIES_F], b',"leg":',
+        b'{"timestamp":{"sec":', b',"nsec":', b'}',
+        *[f',"{k}":'.encode() for k in _VEHICLE_F],
         _pb.f_str(2, WORLD) + _pb.f_len(3, S._IDENTITY_POSE) + _pb.f_fixed32(4, S.POINT_STRIDE)
-        + S._POINT_FIELDS + _pb.key(6, 2) + _pb.varint(per)).raw(_SRC_POINTS, 0, per)
-    t.end(ch["points"])
-    # foxglove.FrameTransform world -> vehicle, world -> body (schemas.frame_transform)
-    for child, pos, q in ((VEHICLE, "vehicle_pos", "q_vehicle"), (BODY, "body_pos", "q_body")):
-        t.timestamp(_I_SEC, _I_NSEC).lit(_pb.f_str(2, WORLD) + _pb.f_str(3, child))
-        t.lit(b"\x22\x1b")
-        for j, key in enumerate((b"\x09", b"\x11", b"\x19")):
-            _pb_double(t, key, lay, pos, j)
-        t.lit(b"\x2a\x24")
-        for j, key in enumerate((b"\x09", b"\x11", b"\x19", b"\x21")):
-            _pb_double(t, key, lay, q, j)
-        t.end(ch["tf"])
-    return t, lay
+        + S._POINT_FIELDS + _pb.key(6, 2) + _pb.varint(n * S.POINT_STRIDE),
+        _pb.f_str(2, WORLD) + _pb.f_str(3, VEHICLE) + b"\x22\x1b",
+        _pb.f_str(2, WORLD) + _pb.f_str(3, BODY) + b"\x22\x1b",
+    ]
+    assert len(pieces) == E.N_LITERALS
+    lens = np.array([len(x) for x in pieces], dtype=np.int64)
+    off = np.concatenate([[0], np.cumsum(lens)[:-1]]).astype(np.int64)
+    lits = np.frombuffer(b"".join(pieces), dtype=np.uint8).copy()
+    varint, number, ts = 10, 24, 24
+    bound = (6 * E.RECORD_HEAD + int(lens.sum())
+             + 9 + 48 * n + 8 * (n - 1) + 48 + 6 * 9 + 1 + varint  # state
+             + 2 * 20 + 32 + 6 * number + 20 + 1  # series
+             + 2 * 20 + 8 * number + 1  # vehicle
+             + ts + n * S.POINT_STRIDE  # point cloud
+             + 2 * (ts + 3 * 9 + 2 + 4 * 9))  # transforms
+    return lits, np.stack([off, lens], axis=1), bound
 
 
 class McapSink:
@@ -200,7 +161,7 @@ class McapSink:
                 "tf": w.register_channel(TOPIC_TF, "protobuf", s_tf),
             }
             self._ch = ch
-            self._tpls: dict[int, tuple] = {}  # node count -> (templates, layout)
+            self._lits: dict[int, tuple] = {}  # node count -> sample_literals(n)
             md = {
                 "format_version": FORMAT_VERSION,
                 "version": meta.version,
@@ -270,114 +231,95 @@ class McapSink:
                 raise self._failed(e) from e
             self._pending.drop(n)
 
-    def _templates(self, n: int):
-        """(frozen templates, layout) for blocks of n nodes (built once; RunMeta's n_nodes is
-        not trusted to match the blocks)."""
-        got = self._tpls.get(n)
+    def _literals(self, n: int):
+        """(literal bytes, offsets, bound per sample) for blocks of n nodes, built once
+        (RunMeta's n_nodes is not trusted to match the blocks)."""
+        got = self._lits.get(n)
         if got is None:
-            tpl, lay = build_templates(n, self._ch)
-            got = self._tpls[n] = (tpl.freeze(), lay)
+            got = self._lits[n] = sample_literals(n)
         return got
-
-    def _scratch(self, k: int, n: int, width: int):
-        """Input buffers of the encoder for k samples of n nodes, reused from block to block
-        (touching fresh memory costs more than filling it on some machines)."""
-        key = (n, width)
-        have = getattr(self, "_scratch_bufs", None)
-        if have is None or have[0] != key or have[1] < k:
-            cap = max(k, 64)
-            have = self._scratch_bufs = (key, cap, np.empty((cap, width)),
-                                         np.empty((cap, n), dtype=S._POINT_DTYPE),
-                                         np.empty((cap, 4), dtype=np.int64),
-                                         np.empty((cap, len(_SERIES_F) + len(_VEHICLE_F))))
-        _, _, f, pts, ints, fl = have
-        return f[:k], pts[:k], ints[:k], fl[:k]
-
-    def _rows(self, block: SampleBlock, ns: np.ndarray, rgba: np.ndarray, node_t: np.ndarray):
-        """The encoder's inputs: (float64 row bytes, point bytes), int and float columns."""
-        k, n = block.r.shape[0], block.r.shape[1]
-        lay = self._templates(n)[1]
-        f, pts, ints, fl = self._scratch(k, n, lay.width)
-
-        def put(name, x):
-            o, w = lay[name]
-            f[:, o // 8:(o + w) // 8] = np.asarray(x, float).reshape(k, -1)
-
-        for name in ("t", "r", "v", "tension", "vehicle_pos", "vehicle_vel", "vehicle_heading",
-                     "body_radius", "body_depth", "top_tension", "lag_angle", "convergence"):
-            put(name, getattr(block, name))
-        put("q_vehicle", S.heading_quats(block.vehicle_heading))
-        vb = block.v[:, 0]
-        moving = vb[:, 0] ** 2 + vb[:, 2] ** 2 > 1e-12
-        hb = np.where(moving, np.arctan2(-vb[:, 2], vb[:, 0]), block.vehicle_heading)
-        put("body_pos", block.r[:, 0])
-        put("q_body", S.heading_quats(hb))
-        pts["x"], pts["y"], pts["z"] = block.r[..., 0], block.r[..., 1], block.r[..., 2]
-        pts["tension"] = node_t
-        pts["rgba"] = rgba
-        ints[:, _I_NS] = ns
-        ints[:, _I_SEC] = ns // 1_000_000_000
-        ints[:, _I_NSEC] = ns % 1_000_000_000
-        ints[:, _I_LEG] = block.leg
-        lag, h = np.asarray(block.lag_angle, float), np.asarray(block.vehicle_heading, float)
-        for j, x in enumerate((block.body_radius, block.body_depth, block.top_tension, lag,
-                               np.degrees(lag), block.convergence)):
-            fl[:, j] = x
-        j = len(_SERIES_F)
-        fl[:, j:j + 3] = block.vehicle_pos
-        fl[:, j + 3:j + 6] = block.vehicle_vel
-        fl[:, j + 6] = h
-        fl[:, j + 7] = np.degrees(h)
-        return (f.view(np.uint8), pts.view(np.uint8).reshape(k, -1)), ints, fl
 
     def _write_block(self, block: SampleBlock) -> None:
         """Encode and add the block, in slices of about one chunk (so the buffers stay the
         size of a chunk and are reused)."""
-        tpl = self._templates(block.r.shape[1])[0]
-        m = max(1, self._chunk_bytes // tpl.max_sample_bytes)
+        bound = self._literals(block.r.shape[1])[2]
+        m = max(1, self._chunk_bytes // bound)
         k = len(block)
         if k <= m:
-            self._write_slice(block, tpl)
+            self._write_slice(block)
             return
         for a in range(0, k, m):
             self._write_slice(SampleBlock(**{f: getattr(block, f)[a:a + m]
-                                             for f in SampleBlock.__dataclass_fields__}), tpl)
+                                             for f in SampleBlock.__dataclass_fields__}))
 
-    def _write_slice(self, block: SampleBlock, tpl) -> None:
-        # Encode everything first (interruptible: nothing committed yet), whole slice at once.
+    def _write_slice(self, block: SampleBlock) -> None:
+        # Prepare everything first (interruptible: nothing committed yet), whole slice at once.
         t_enc = time.perf_counter()
+        k, n = block.r.shape[0], block.r.shape[1]
+        lits, lit_off, bound = self._literals(n)
         ns = ns_of(block.t)
-        node_t = S.node_tension(block.tension)
         if self.tension_scale is None:
             self.tension_scale = S.nice_scale(1.25 * float(np.nanmax(block.tension)))
-        rgba = S.tension_rgba(node_t, self.tension_scale)
-        srcs, ints, fl = self._rows(block, ns, rgba, node_t)
-        t_enc = time.perf_counter() - t_enc
-        k = len(block)
+        f8 = lambda x: np.ascontiguousarray(x, dtype=np.float64)  # noqa: E731
+        r, v, ten = f8(block.r), f8(block.v), f8(block.tension)
+        vp, vv, h = f8(block.vehicle_pos), f8(block.vehicle_vel), f8(block.vehicle_heading)
+        lag = f8(block.lag_angle)
+        sc = np.empty((k, E.N_SC))
+        for col, x in ((E.SC_T, block.t), (E.SC_H, h), (E.SC_BR, block.body_radius),
+                       (E.SC_DEPTH, block.body_depth), (E.SC_TOP, block.top_tension),
+                       (E.SC_LAG, lag), (E.SC_CONV, block.convergence)):
+            sc[:, col] = x
+        sc[:, E.SC_QV:E.SC_QV + 4] = S.heading_quats(h)
+        vb = v[:, 0]
+        moving = vb[:, 0] ** 2 + vb[:, 2] ** 2 > 1e-12
+        sc[:, E.SC_QB:E.SC_QB + 4] = S.heading_quats(
+            np.where(moving, np.arctan2(-vb[:, 2], vb[:, 0]), h))
+        js = np.empty((k, E.N_JSON))
+        for col, x in enumerate((block.body_radius, block.body_depth, block.top_tension, lag,
+                                 np.degrees(lag), block.convergence)):
+            js[:, col] = x
+        js[:, 6:9] = vp
+        js[:, 9:12] = vv
+        js[:, 12] = h
+        js[:, 13] = np.degrees(h)
         # the cable line (JSON, costly) only every scene_interval_s of simulated time
         last_scene = self._last_scene_t
         scenes = []
-        for i, ti in enumerate(block.t.tolist()):
-            if ti - last_scene >= self.scene_interval_s - 1e-9:
-                data = S.scene_update_json_fast(int(ns[i]), block.r[i], rgba[i], WORLD)
-                scenes.append(_message_record(self._ch["line"], int(ns[i]), data))
-                last_scene = ti
+        t = np.asarray(block.t, dtype=float)
+        i = 0
+        while True:  # the next sample at least scene_interval_s after the last scene
+            i += int(np.searchsorted(t[i:] - last_scene, self.scene_interval_s - 1e-9))
+            if i >= k:
+                break
+            rgba = S.tension_rgba(S.node_tension(ten[i:i + 1])[0], self.tension_scale)
+            data = S.scene_update_json_fast(int(ns[i]), r[i], rgba, WORLD)
+            scenes.append(_message_record(self._ch["line"], int(ns[i]), data))
+            last_scene = float(t[i])
+        chans = np.array([self._ch[c] for c in ("state", "series", "vehicle", "points", "tf")],
+                         dtype=np.int64)
+        leg = np.ascontiguousarray(block.leg, dtype=np.int64)
+        ch = np.empty(6 * k, dtype=np.int64)
+        off = np.empty(6 * k, dtype=np.int64)
+        lt = np.empty(6 * k, dtype=np.int64)
+        u8 = lambda x: x.reshape(k, -1).view(np.uint8)  # noqa: E731
         with defer_sigint(), self._lock:
             w = self._writer
             # straight into the open chunk's buffer (committed only when complete)
-            sc = b"".join(scenes)
-            view = w.reserve(k * tpl.max_sample_bytes + SCRATCH + len(sc))
-            t0 = time.perf_counter()
-            buf, ch, off, lt = tpl.encode(srcs, ints, fl, _I_NS, view)
-            self.encode_seconds += t_enc + time.perf_counter() - t0
-            nb = buf.shape[0]
+            sc_bytes = b"".join(scenes)
+            view = w.reserve(k * bound + SCRATCH + len(sc_bytes))
+            nb = E.encode_samples(view, ch, off, lt, chans, lits, lit_off, ns, leg, r, u8(r),
+                                  u8(v), ten, u8(ten), u8(sc), u8(vp), u8(vv), js,
+                                  S.RAMP_TABLE, float(self.tension_scale), E.P10)
+            self.encode_seconds += time.perf_counter() - t_enc
+            if nb > view.shape[0] - SCRATCH:  # pragma: no cover - sample_literals' bound is wrong
+                raise RuntimeError(f"MCAP encoder wrote {nb} bytes past its {view.shape[0]}")
             if scenes:
-                view[nb:nb + len(sc)] = np.frombuffer(sc, dtype=np.uint8)
+                view[nb:nb + len(sc_bytes)] = np.frombuffer(sc_bytes, dtype=np.uint8)
                 lens = np.array([len(x) for x in scenes])
                 ch = np.concatenate([ch, np.full(len(scenes), self._ch["line"])])
                 off = np.concatenate([off, nb + np.cumsum(lens) - lens])
                 lt = np.concatenate([lt, [int.from_bytes(x[15:23], "little") for x in scenes]])
-                nb += len(sc)
+                nb += len(sc_bytes)
             w.commit(nb, ch, off, lt)
             self.bytes_written += nb
             self._last_scene_t = last_scene

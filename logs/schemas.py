@@ -341,15 +341,32 @@ _RAMP = np.array([[48, 18, 59], [40, 150, 220], [80, 230, 120], [250, 190, 40], 
                  dtype=float)
 
 
-def tension_rgba(tension: np.ndarray, scale_n: float) -> np.ndarray:
-    """Colour (uint8 RGBA, shape tension.shape + (4,)) for tensions in N on a fixed 0..scale_n
-    ramp; slack (0) is the dark end, at or above scale_n the red end."""
-    x = np.clip(np.nan_to_num(tension / scale_n, nan=0.0), 0.0, 1.0)
-    out = np.empty(tension.shape + (4,), dtype=np.uint8)
+COLOUR_STEPS = 4096  # the tension colour is looked up at tension / scale rounded to 1/4096
+
+
+def _ramp_rgba(x: np.ndarray) -> np.ndarray:
+    out = np.empty(x.shape + (4,), dtype=np.uint8)
     for c in range(3):
         out[..., c] = np.interp(x, _STOPS, _RAMP[:, c]).astype(np.uint8)
     out[..., 3] = 255
     return out
+
+
+#: (COLOUR_STEPS + 1, 4) uint8: the colour at tension / scale = j / COLOUR_STEPS
+RAMP_TABLE = _ramp_rgba(np.linspace(0.0, 1.0, COLOUR_STEPS + 1))
+
+
+def tension_rgba(tension: np.ndarray, scale_n: float) -> np.ndarray:
+    """Colour (uint8 RGBA, shape tension.shape + (4,)) for tensions in N on a fixed 0..scale_n
+    ramp; slack (0) is the dark end, at or above scale_n the red end, NaN as slack.  A table
+    lookup at tension / scale_n rounded to 1/COLOUR_STEPS (the compiled MCAP encoder does the
+    same lookup)."""
+    x = np.asarray(tension, dtype=float) / scale_n
+    x = np.where(np.isnan(x), 0.0, x)
+    y = np.rint(x * COLOUR_STEPS)
+    idx = np.clip(np.where(np.isfinite(y), y, np.where(y > 0, COLOUR_STEPS, 0)), 0,
+                  COLOUR_STEPS).astype(np.int64)
+    return RAMP_TABLE[idx]
 
 
 def nice_scale(x: float) -> float:

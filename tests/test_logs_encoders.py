@@ -15,11 +15,8 @@ from hypothesis import strategies as st
 
 from logs import schemas as S
 from logs._encode import g_texts
-from logs.mcap_sink import _I_NS, BODY, VEHICLE, McapSink, ns_of
+from logs.mcap_sink import BODY, VEHICLE, McapSink, ns_of
 from logs.synthetic import synthetic_blocks
-
-CH = {"state": 1, "series": 2, "vehicle": 3, "points": 4, "line": 5, "tf": 300}
-
 
 def _block():
     b = next(iter(synthetic_blocks(n_samples=40, block_size=40, n_nodes=9)))
@@ -30,43 +27,49 @@ def _block():
     b.leg[8] = 300
     b.t[:] = b.t + 1.23456789e-3
     b.t[0] = 0.0
+    # colour lookups at the edges: NaN, inf, slack, a tie at half a step, above the scale
+    b.tension[10, :4] = [np.nan, np.inf, -1.0, 0.0]
+    b.tension[11, :3] = [1000.0 * 0.5 / S.COLOUR_STEPS, 1000.0 * 1.5 / S.COLOUR_STEPS, 5e3]
     return b
 
 
-def _encoded(b):
-    """Every message of the block from the compiled encoder: list of (channel, log time, data)."""
-    sink = McapSink("unused.mcap")
-    sink._ch = CH
-    sink._tpls = {}
+def _encoded(b, tmp_path):
+    """Every message of the block as the MCAP sink's compiled encoder wrote it, read back by
+    the mcap package in file order: list of (topic, log time, data) without the fixed map
+    transform written at open()."""
+    from mcap.reader import make_reader
+
+    from logs.synthetic import synthetic_meta
+    from lumped.stream import RunStatus
+
+    path = tmp_path / "enc.mcap"
+    sink = McapSink(path, threaded=False, tension_scale=1000.0, scene_interval_s=1e9)
+    sink.open(synthetic_meta(b.r.shape[1]))
+    sink.write(b)
+    sink.close(RunStatus(reason="finished"))
+    with open(path, "rb") as f:
+        msgs = [(ch.topic, m.log_time, m.data)
+                for _, ch, m in make_reader(f).iter_messages(log_time_order=False)]
+    assert msgs[0][0] == "/tf" and b"map" in msgs[0][2]
+    assert [m[1] for m in msgs if m[0] == "/cable/line"] == [int(ns_of(b.t)[0])]  # one scene
+    msgs = [m for m in msgs if m[0] != "/cable/line"]
     ns = ns_of(b.t)
     node_t = S.node_tension(b.tension)
-    rgba = S.tension_rgba(node_t, 1000.0)
-    srcs, ints, fl = sink._rows(b, ns, rgba, node_t)
-    tpl = sink._templates(b.r.shape[1])[0]
-    buf, ch, off, lt = tpl.encode(srcs, ints, fl, _I_NS)
-    raw = buf.tobytes()
-    ends = np.r_[off[1:], len(raw)]
-    out = []
-    for c, o, e, t in zip(ch.tolist(), off.tolist(), ends.tolist(), lt.tolist()):
-        rec = raw[o:e]
-        assert rec[0] == 5  # Message opcode
-        assert int.from_bytes(rec[1:9], "little") == len(rec) - 9
-        assert int.from_bytes(rec[9:11], "little") == c
-        assert int.from_bytes(rec[15:23], "little") == t == int.from_bytes(rec[23:31], "little")
-        out.append((c, t, rec[31:]))
-    return out, ns, node_t, rgba
+    return msgs[1:], ns, node_t, S.tension_rgba(node_t, 1000.0)
 
 
-def test_compiled_encoder_equals_per_sample_encoders():
+def test_compiled_encoder_equals_per_sample_encoders(tmp_path):
     b = _block()
-    msgs, ns, node_t, rgba = _encoded(b)
+    msgs, ns, node_t, rgba = _encoded(b, tmp_path)
     assert len(msgs) == 6 * len(b)
     clouds = S.point_clouds(ns, b.r, node_t, rgba)
     vb = b.v[:, 0]
     for i in range(len(b)):
         n = int(ns[i])
         state, ser, veh, pc, tfv, tfb = msgs[6 * i:6 * i + 6]
-        assert [m[0] for m in msgs[6 * i:6 * i + 6]] == [1, 2, 3, 4, 300, 300]
+        assert [m[0] for m in msgs[6 * i:6 * i + 6]] == [
+            "/towline/state", "/towline/series", "/towline/vehicle", "/cable/points", "/tf",
+            "/tf"]
         assert all(m[1] == n for m in msgs[6 * i:6 * i + 6])
         assert state[2] == S.cable_state(b, i)
         assert pc[2] == clouds[i]
