@@ -70,7 +70,7 @@ class McapWriter:
     """Writes one MCAP file to a binary stream (an open file)."""
 
     def __init__(self, stream, *, chunk_bytes: int = 4 * 1024 * 1024, compression: str = "lz4",
-                 lz4_level: int = -4):
+                 lz4_level: int = -16):
         self._out = stream
         self._pos = 0
         self._chunk_bytes = int(chunk_bytes)
