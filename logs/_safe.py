@@ -62,7 +62,7 @@ class Worker:
     its next write() or at close()."""
 
     def __init__(self, interval_s: float, work: Callable[[], None], flush: Callable[[], None],
-                 name: str, work_interval_s: float = 0.1):
+                 name: str, work_interval_s: float = 0.5):
         self._interval = float(interval_s)
         self._work_interval = min(float(work_interval_s), self._interval)
         self._work, self._flush = work, flush
