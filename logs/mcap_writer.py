@@ -122,6 +122,8 @@ class McapWriter:
     def reserve(self, nbytes: int) -> np.ndarray:
         """A writable uint8 view of ``nbytes`` at the end of the open chunk, for an encoder to
         fill before :meth:`commit` (the view is valid until the next call)."""
+        if self._c_msgs and self._size + int(nbytes) > self._buf.shape[0]:
+            self.close_chunk()  # rather than grow the buffer (fresh memory is slow to touch)
         need = self._size + int(nbytes)
         if need > self._buf.shape[0]:
             grown = np.empty(max(need, 2 * self._buf.shape[0]), dtype=np.uint8)
