@@ -259,6 +259,27 @@ def _ts(out, p, sec, nsec):
     return _put_varint(out, p + 1, nsec)
 
 
+@njit(inline="always")
+def _node_tension(ten, i, a, n):
+    """Node a's tension (N) of sample i: the end nodes take their segment's, inner nodes the
+    mean of their two segments (schemas.node_tension)."""
+    if a == 0:
+        return ten[i, 0]
+    if a == n - 1:
+        return ten[i, n - 2]
+    return 0.5 * (ten[i, a] + ten[i, a - 1])
+
+
+@njit(inline="always")
+def _colour_index(tn, scale, steps):
+    """Row of the colour table for tension tn (schemas.tension_rgba)."""
+    x = tn / scale
+    if x != x:
+        x = 0.0
+    y = np.rint(x * steps)
+    return 0 if y <= 0.0 else (steps if y >= steps else int(y))
+
+
 # the literal pieces encode_samples needs, in this order (see logs.mcap_sink.sample_literals)
 L_STATE_N, L_STATE_V, L_STATE_T, L_STATE_VP, L_STATE_VV = range(5)
 L_SER = 5  # 10 pieces: '{"timestamp":{"sec":', ',"nsec":', '},"t_s":', 6 x ',"key":', ',"leg":'
@@ -366,18 +387,9 @@ def encode_samples(out, msg_ch, msg_off, msg_lt, chans, lits, lit_off, ns, leg, 
             pf[5 * a] = r[i, a, 0]
             pf[5 * a + 1] = r[i, a, 1]
             pf[5 * a + 2] = r[i, a, 2]
-            if a == 0:
-                tn = ten[i, 0]
-            elif a == n - 1:
-                tn = ten[i, n - 2]
-            else:
-                tn = 0.5 * (ten[i, a] + ten[i, a - 1])
+            tn = _node_tension(ten, i, a, n)
             pf[5 * a + 3] = tn
-            x = tn / scale
-            if x != x:
-                x = 0.0
-            y = np.rint(x * steps)
-            ci = 0 if y <= 0.0 else (steps if y >= steps else int(y))
+            ci = _colour_index(tn, scale, steps)
             for q in range(4):
                 pfu[20 * a + 16 + q] = ramp[ci, q]
         _memcpy(out, p, pfu, 0, 20 * n)
@@ -405,6 +417,47 @@ def encode_samples(out, msg_ch, msg_off, msg_lt, chans, lits, lit_off, ns, leg, 
                 p = _raw(out, p + 1, sc_u8, i, 8 * (q0 + c), 8)
             _end(out, start, p)
     return p
+
+
+# the literal pieces encode_scene needs (see logs.mcap_sink.scene_literals)
+LS_HEAD, LS_NSEC, LS_POINTS, LS_COLOURS, LS_TAIL = range(5)
+LS_X, LS_Y, LS_Z, LS_PEND = 5, 6, 7, 8
+LS_R, LS_G, LS_B, LS_CEND = 9, 10, 11, 12
+N_SCENE_LITERALS = 13
+
+
+@njit(nogil=True)
+def encode_scene(out, lits, lit_off, cs, cs_off, sec, nsec, r, ten, i, ramp, scale, p10):
+    """foxglove.SceneUpdate (JSON) of sample i's cable into out from 0 (schemas.
+    scene_update_json: positions like %.7g, per-vertex colours from the tension colour table
+    as the component texts cs[cs_off[c, 0]:...] of round(c / 255, 4)).  Returns the length."""
+    n = r.shape[1]
+    steps = ramp.shape[0] - 1
+    p = _lit(out, 0, lits, lit_off, LS_HEAD)
+    p = _put_int(out, p, sec)
+    p = _lit(out, p, lits, lit_off, LS_NSEC)
+    p = _put_int(out, p, nsec)
+    p = _lit(out, p, lits, lit_off, LS_POINTS)
+    for a in range(n):
+        if a:
+            out[p] = 44  # ','
+            p += 1
+        for c in range(3):
+            p = _lit(out, p, lits, lit_off, LS_X + c)
+            p = _put_g(out, p, r[i, a, c], 7, p10)
+        p = _lit(out, p, lits, lit_off, LS_PEND)
+    p = _lit(out, p, lits, lit_off, LS_COLOURS)
+    for a in range(n):
+        if a:
+            out[p] = 44
+            p += 1
+        ci = _colour_index(_node_tension(ten, i, a, n), scale, steps)
+        for c in range(3):
+            p = _lit(out, p, lits, lit_off, LS_R + c)
+            v = ramp[ci, c]
+            p = _lit(out, p, cs, cs_off, v)
+        p = _lit(out, p, lits, lit_off, LS_CEND)
+    return _lit(out, p, lits, lit_off, LS_TAIL)
 
 
 @njit(nogil=True)

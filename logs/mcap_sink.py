@@ -86,9 +86,8 @@ def sample_literals(n: int) -> tuple[np.ndarray, np.ndarray, int]:
         _pb.f_str(2, WORLD) + _pb.f_str(3, BODY) + b"\x22\x1b",
     ]
     assert len(pieces) == E.N_LITERALS
-    lens = np.array([len(x) for x in pieces], dtype=np.int64)
-    off = np.concatenate([[0], np.cumsum(lens)[:-1]]).astype(np.int64)
-    lits = np.frombuffer(b"".join(pieces), dtype=np.uint8).copy()
+    lits, lit_off = _pieces(pieces)
+    lens = lit_off[:, 1]
     varint, number, ts = 10, 24, 24
     bound = (6 * E.RECORD_HEAD + int(lens.sum())
              + 9 + 48 * n + 8 * (n - 1) + 48 + 6 * 9 + 1 + varint  # state
@@ -96,7 +95,33 @@ def sample_literals(n: int) -> tuple[np.ndarray, np.ndarray, int]:
              + 2 * 20 + 8 * number + 1  # vehicle
              + ts + n * S.POINT_STRIDE  # point cloud
              + 2 * (ts + 3 * 9 + 2 + 4 * 9))  # transforms
-    return lits, np.stack([off, lens], axis=1), bound
+    return lits, lit_off, bound
+
+
+def _pieces(pieces: list[bytes]) -> tuple[np.ndarray, np.ndarray]:
+    """Byte pieces -> (their concatenation as uint8, (offset, length) per piece)."""
+    lens = np.array([len(x) for x in pieces], dtype=np.int64)
+    off = np.concatenate([[0], np.cumsum(lens)[:-1]]).astype(np.int64)
+    return np.frombuffer(b"".join(pieces), dtype=np.uint8).copy(), np.stack([off, lens], axis=1)
+
+
+def scene_literals(frame_id: str = WORLD, thickness_px: float = 3.0):
+    """The constant pieces of the cable's foxglove.SceneUpdate, in the order
+    logs._encode.encode_scene reads them (schemas.scene_update_json's layout), and the colour
+    component texts: (lits, offsets, component texts, their offsets)."""
+    pieces = [
+        b'{"deletions":[],"entities":[{"timestamp":{"sec":', b',"nsec":',
+        ('},"frame_id":%s,"id":"cable","lifetime":{"sec":0,"nsec":0},"frame_locked":false,'
+         '"metadata":[],"arrows":[],"cubes":[],"spheres":[],"cylinders":[],"triangles":[],'
+         '"texts":[],"models":[],"lines":[{"type":0,"pose":{"position":{"x":0,"y":0,"z":0},'
+         '"orientation":{"x":0,"y":0,"z":0,"w":1}},"thickness":%r,"scale_invariant":true,'
+         '"points":[' % (json.dumps(frame_id), float(thickness_px))).encode(),
+        b'],"color":{"r":1,"g":1,"b":1,"a":1},"colors":[', b'],"indices":[]}]}]}',
+        b'{"x":', b',"y":', b',"z":', b'}',
+        b'{"r":', b',"g":', b',"b":', b',"a":1.0}',
+    ]
+    assert len(pieces) == E.N_SCENE_LITERALS
+    return (*_pieces(pieces), *_pieces([t.encode() for t in S.COLOUR_COMPONENT_TEXT]))
 
 
 class McapSink:
@@ -133,6 +158,8 @@ class McapSink:
         self.n_flushed = 0  # samples known to be on disk
         self.bytes_written = 0
         self.encode_seconds = 0.0  # wall time in preparing and encoding messages (benchmarks)
+        self._scene_lits = None
+        self._scene_buf = np.empty(0, dtype=np.uint8)
 
     # -- SampleSink ------------------------------------------------------------------------
     def open(self, meta: RunMeta) -> None:
@@ -239,6 +266,20 @@ class McapSink:
             got = self._lits[n] = sample_literals(n)
         return got
 
+    def _scene(self, ns: int, r: np.ndarray, ten: np.ndarray, i: int) -> bytes:
+        """The cable of sample i as foxglove.SceneUpdate JSON (compiled encoder)."""
+        if self._scene_lits is None:
+            self._scene_lits = scene_literals(WORLD)
+        n = r.shape[1]
+        need = 200 + len(self._scene_lits[0]) + n * (3 * 30 + 4 * 12) + E.SCRATCH
+        if self._scene_buf.shape[0] < need:
+            self._scene_buf = np.empty(2 * need, dtype=np.uint8)
+        lits, lit_off, cs, cs_off = self._scene_lits
+        nb = E.encode_scene(self._scene_buf, lits, lit_off, cs, cs_off, ns // 1_000_000_000,
+                            ns % 1_000_000_000, r, ten, i, S.RAMP_TABLE,
+                            float(self.tension_scale), E.P10)
+        return self._scene_buf[:nb].tobytes()
+
     def _write_block(self, block: SampleBlock) -> None:
         """Encode and add the block, in slices of about one chunk (so the buffers stay the
         size of a chunk and are reused)."""
@@ -291,9 +332,8 @@ class McapSink:
             i += int(np.searchsorted(t[i:] - last_scene, self.scene_interval_s - 1e-9))
             if i >= k:
                 break
-            rgba = S.tension_rgba(S.node_tension(ten[i:i + 1])[0], self.tension_scale)
-            data = S.scene_update_json_fast(int(ns[i]), r[i], rgba, WORLD)
-            scenes.append(_message_record(self._ch["line"], int(ns[i]), data))
+            scenes.append(_message_record(self._ch["line"], int(ns[i]),
+                                          self._scene(int(ns[i]), r, ten, i)))
             last_scene = float(t[i])
         chans = np.array([self._ch[c] for c in ("state", "series", "vehicle", "points", "tf")],
                          dtype=np.int64)
@@ -307,6 +347,7 @@ class McapSink:
             # straight into the open chunk's buffer (committed only when complete)
             sc_bytes = b"".join(scenes)
             view = w.reserve(k * bound + SCRATCH + len(sc_bytes))
+            self._mark_safe()  # reserve() may have handed the chunk so far to the file
             nb = E.encode_samples(view, ch, off, lt, chans, lits, lit_off, ns, leg, r, u8(r),
                                   u8(v), ten, u8(ten), u8(sc), u8(vp), u8(vv), js,
                                   S.RAMP_TABLE, float(self.tension_scale), E.P10)

@@ -389,24 +389,5 @@ def heading_quats(h: np.ndarray) -> np.ndarray:
     return q
 
 
-_COLOUR_STR = [repr(round(c / 255, 4)) for c in range(256)]
-
-
-def scene_update_json_fast(ns: int, r: np.ndarray, rgba: np.ndarray, frame_id: str = "world",
-                           thickness_px: float = 3.0) -> bytes:
-    """:func:`scene_update_json` built from string templates (the same JSON value; ~30x
-    faster than per-vertex dicts)."""
-    n = r.shape[0]
-    pts = ",".join(['{"x":%.7g,"y":%.7g,"z":%.7g}'] * n) % tuple(
-        np.asarray(r, float).ravel().tolist())
-    cs = _COLOUR_STR
-    cols = ",".join(['{"r":%s,"g":%s,"b":%s,"a":1.0}' % (cs[a], cs[b], cs[c])
-                     for a, b, c in np.asarray(rgba)[:, :3].tolist()])
-    sec, nsec = divmod(int(ns), 1_000_000_000)
-    return ('{"deletions":[],"entities":[{"timestamp":{"sec":%d,"nsec":%d},"frame_id":%s,'
-            '"id":"cable","lifetime":{"sec":0,"nsec":0},"frame_locked":false,"metadata":[],'
-            '"arrows":[],"cubes":[],"spheres":[],"cylinders":[],"triangles":[],"texts":[],'
-            '"models":[],"lines":[{"type":0,"pose":{"position":{"x":0,"y":0,"z":0},'
-            '"orientation":{"x":0,"y":0,"z":0,"w":1}},"thickness":%r,"scale_invariant":true,'
-            '"points":[%s],"color":{"r":1,"g":1,"b":1,"a":1},"colors":[%s],"indices":[]}]}]}'
-            % (sec, nsec, json.dumps(frame_id), float(thickness_px), pts, cols)).encode()
+#: the JSON text of each colour component c / 255 (0..255) in a SceneUpdate, 4 decimals
+COLOUR_COMPONENT_TEXT = [repr(round(c / 255, 4)) for c in range(256)]

@@ -86,14 +86,19 @@ def test_compiled_encoder_equals_per_sample_encoders(tmp_path):
     assert json.loads(msgs[1][2])["t_s"] == 0  # sample 0 at t = 0
 
 
-def test_scene_update_fast_equals_reference():
+def test_compiled_scene_update_equals_reference():
+    """The cable line (foxglove.SceneUpdate JSON) from the compiled encoder: the reference's
+    JSON value at every sample (positions like %.7g, colours from the same table)."""
     b = _block()
     ns = ns_of(b.t)
     rgba = S.tension_rgba(S.node_tension(b.tension), 1000.0)
+    sink = McapSink("unused.mcap", tension_scale=1000.0)
+    r = np.ascontiguousarray(b.r)
+    ten = np.ascontiguousarray(b.tension)
     for i in range(len(b)):
         n = int(ns[i])
-        fast = S.scene_update_json_fast(n, b.r[i], rgba[i])
-        assert json.loads(fast) == json.loads(S.scene_update_json(n, b.r[i], rgba[i]))
+        got = json.loads(sink._scene(n, r, ten, i))
+        assert got == json.loads(S.scene_update_json(n, b.r[i], rgba[i]))
 
 
 EDGES = [0.0, -0.0, 1.0, -1.0, 0.5, 1500.0, 1e-5, 1e-4, 9.99999999e-5, 123456789.0,
