@@ -19,7 +19,9 @@ For each: the run without logs, with the MCAP sink, with the .rrd sink, with bot
 limit, the same for CPU time (all threads: Rerun encodes and writes on its own threads), and
 bytes per sample of each file.  Wall times shown are the best of ``--repeats`` runs; the
 overhead is the median over repeats of the ratio to the run without logs of the same repeat
-(the machine is shared: pairing cancels slow spells; expect a few % of noise all the same).
+(the machine is shared: pairing cancels slow spells; on the 2-core virtual machine this was
+written on, the same case still moved by +-10 % and more from one invocation to the next, so
+read one verdict with that in mind and run it twice).
 "On the run's thread" is the CPU time the simulator's thread spends inside the sinks' own calls
 (open, write, close; median over repeats) as a % of the run without logs.  The sinks encode
 and write on their writer threads (and Rerun on its own), which the CPU figure (all threads)
@@ -28,8 +30,12 @@ shows; on 2 cores that work overlaps the simulation.  The verdict takes the wall
 "I/O floor": the MCAP writer times its own file writes (the kernel copying the bytes into the
 page cache); the files' bytes per sample at that rate is what writing these bytes costs at the
 least, whoever writes them: where it exceeds the simulator's time per sample, no logger of
-these files can stay within a limit below that ratio, even on a core of its own.  ``--full`` adds the whole default ``towline simulate`` run
-(turn entry until settled, then the exit) for both steppers.
+these files can stay within a limit below that ratio, even on a core of its own.  "MCAP
+writer": the wall time its thread spends preparing and encoding messages, compressing,
+checksumming and writing, per sample, beside the simulator's time per sample.
+
+``--full`` adds the whole default ``towline simulate`` run (turn entry until settled, then the
+exit) for both steppers.
 """
 
 from __future__ import annotations
