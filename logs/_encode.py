@@ -280,6 +280,25 @@ def _colour_index(tn, scale, steps):
     return 0 if y <= 0.0 else (steps if y >= steps else int(y))
 
 
+@njit(inline="always")
+def _json_stamp(out, p, lits, lit_off, j, sec, nsec):
+    """Pieces j, j+1, j+2 around the "timestamp" object's sec and nsec."""
+    p = _lit(out, p, lits, lit_off, j)
+    p = _put_int(out, p, sec)
+    p = _lit(out, p, lits, lit_off, j + 1)
+    p = _put_int(out, p, nsec)
+    return _lit(out, p, lits, lit_off, j + 2)
+
+
+@njit(inline="always")
+def _json_numbers(out, p, lits, lit_off, j, js, i, col, count, p10):
+    """count members: piece j + m (the key), then js[i, col + m] like %.9g."""
+    for m in range(count):
+        p = _lit(out, p, lits, lit_off, j + m)
+        p = _put_g(out, p, js[i, col + m], 9, p10)
+    return p
+
+
 # the literal pieces encode_samples needs, in this order (see logs.mcap_sink.sample_literals)
 L_STATE_N, L_STATE_V, L_STATE_T, L_STATE_VP, L_STATE_VV = range(5)
 L_SER = 5  # 10 pieces: '{"timestamp":{"sec":', ',"nsec":', '},"t_s":', 6 x ',"key":', ',"leg":'
@@ -348,15 +367,9 @@ def encode_samples(out, msg_ch, msg_off, msg_lt, chans, lits, lit_off, ns, leg, 
         msg_off[m0 + 1] = p
         start = p
         p = _head(out, p, chans[1], lt)
-        p = _lit(out, p, lits, lit_off, L_SER)
-        p = _put_int(out, p, sec)
-        p = _lit(out, p, lits, lit_off, L_SER + 1)
-        p = _put_int(out, p, nsec)
-        p = _lit(out, p, lits, lit_off, L_SER + 2)
+        p = _json_stamp(out, p, lits, lit_off, L_SER, sec, nsec)
         p = _put_secs(out, p, lt)
-        for j in range(6):
-            p = _lit(out, p, lits, lit_off, L_SER + 3 + j)
-            p = _put_g(out, p, js[i, j], 9, p10)
+        p = _json_numbers(out, p, lits, lit_off, L_SER + 3, js, i, 0, 6, p10)
         p = _lit(out, p, lits, lit_off, L_SER + 9)
         p = _put_int(out, p, leg[i])
         out[p] = 125  # '}'
@@ -366,14 +379,8 @@ def encode_samples(out, msg_ch, msg_off, msg_lt, chans, lits, lit_off, ns, leg, 
         msg_off[m0 + 2] = p
         start = p
         p = _head(out, p, chans[2], lt)
-        p = _lit(out, p, lits, lit_off, L_VEH)
-        p = _put_int(out, p, sec)
-        p = _lit(out, p, lits, lit_off, L_VEH + 1)
-        p = _put_int(out, p, nsec)
-        p = _lit(out, p, lits, lit_off, L_VEH + 2)
-        for j in range(8):
-            p = _lit(out, p, lits, lit_off, L_VEH + 3 + j)
-            p = _put_g(out, p, js[i, 6 + j], 9, p10)
+        p = _json_stamp(out, p, lits, lit_off, L_VEH, sec, nsec)
+        p = _json_numbers(out, p, lits, lit_off, L_VEH + 3, js, i, 6, 8, p10)
         out[p] = 125
         p += 1
         _end(out, start, p)
