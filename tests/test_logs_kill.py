@@ -78,3 +78,30 @@ def test_sigint_leaves_valid_finished_files(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     s = rrd_summary(tmp_path / "run.rrd")
     assert not s["recovered"] and s["rows"]["/world/cable"] == c.n_samples
+
+
+def test_ctrl_c_during_a_real_run_finishes_both_files(tmp_path):
+    """`towline simulate` (the simulator's thread plus the sinks' writer threads) stopped by
+    Ctrl-C part way: exit 130, both files finished, every sample handed over is in them."""
+    home = tmp_path / "home"
+    home.mkdir()
+    p = subprocess.Popen(
+        [sys.executable, "-m", "towline.cli", "simulate", "--max-time", "20000",
+         "--output-interval", "0.02", "--out", str(tmp_path / "run"), "--no-progress"],
+        env=quiet_env(home), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        cwd=REPO)
+    mcap = tmp_path / "run.mcap"
+    t0 = time.monotonic()
+    while (not mcap.exists() or mcap.stat().st_size < 8_000_000) and p.poll() is None \
+            and time.monotonic() - t0 < 120:
+        time.sleep(0.05)
+    assert p.poll() is None, "the run ended before it could be interrupted"
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=120)
+    assert p.returncode == 130, err
+    assert "Traceback" not in err
+    c = read_mcap(mcap)
+    assert c.finished and not c.problems and c.status["reason"] == "interrupted"
+    assert c.n_samples == int(c.status["n_samples"]) > 2000
+    s = rrd_summary(tmp_path / "run.rrd")
+    assert not s["recovered"] and s["rows"]["/world/cable"] == c.n_samples
