@@ -3,42 +3,14 @@ writes and flushes off the simulator's thread, the sample buffer."""
 
 from __future__ import annotations
 
-import contextlib
 import os
-import signal
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 
+from towline.signals import defer_sigint
 
-@contextlib.contextmanager
-def defer_sigint() -> Iterator[None]:
-    """Hold back Ctrl-C (SIGINT) while a file is in a state that must not be interrupted
-    (half a record in a buffer).  A SIGINT that arrives meanwhile is raised as KeyboardInterrupt
-    when the section ends.  Outside the main thread (where Python cannot install handlers) this
-    does nothing: there, KeyboardInterrupt is never delivered anyway."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    try:
-        previous = signal.getsignal(signal.SIGINT)
-    except (ValueError, TypeError):  # pragma: no cover - exotic embedding
-        yield
-        return
-    if previous is None or previous in (signal.SIG_IGN,):
-        yield
-        return
-    got: list[tuple] = []
-    signal.signal(signal.SIGINT, lambda *a: got.append(a))
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-        if got:
-            if callable(previous):
-                previous(*got[0])
-            elif previous == signal.SIG_DFL:
-                raise KeyboardInterrupt
+__all__ = ["BlockBuffer", "Worker", "defer_sigint", "fsync"]
 
 
 def fsync(f) -> None:

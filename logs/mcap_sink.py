@@ -248,15 +248,18 @@ class McapSink:
             self._n_safe, self._t_safe = self.n_written, self._t_last
 
     def _write_pending(self) -> None:
-        with self._lock:
+        """Write what is buffered.  The blocks leave the buffer before they are written and
+        Ctrl-C is held back meanwhile, so no sample is written twice (a write that fails part
+        way loses the rest of those blocks: the file is failing anyway, and says so)."""
+        with self._lock, defer_sigint():
             block, n = self._pending.peek()
             if block is None or self._writer is None:
                 return
+            self._pending.drop(n)
             try:
                 self._write_block(block)
             except OSError as e:
                 raise self._failed(e) from e
-            self._pending.drop(n)
 
     def _literals(self, n: int):
         """(literal bytes, offsets, bound per sample) for blocks of n nodes, built once

@@ -384,11 +384,11 @@ class RerunSink:
             if block is None or self._rec is None:
                 return
             sends, state = self._encode(block)  # interruptible: nothing touched yet
-            with defer_sigint():
+            with defer_sigint():  # out of the buffer first: a failed send is not repeated
+                self._pending.drop(n_blocks)
                 self._send(sends)
                 trail = self._commit(block, state)
                 self._send_trail(trail)
-                self._pending.drop(n_blocks)
                 self.n_written += len(block)
                 self._dirty = True
 

@@ -38,6 +38,7 @@ import numpy as np
 
 from steady.model import Body, Cable, Fluid, System, Tow
 from towline.errors import InputError, SolverError
+from towline.signals import defer_sigint
 
 from . import implicit as I
 from . import kernel as K
@@ -670,12 +671,15 @@ class Simulation:
         ist0 = self.ist.copy() if self.ist is not None else None
 
         def emit(blk):
+            # every sink gets the block and the run counts it, or (Ctrl-C before) none does:
+            # a SIGINT meanwhile is raised after, so the logs and the status agree
             nonlocal n_samples
-            for s in opened:
-                s.write(blk)
-            if keep_samples:
-                blocks.append(blk)
-            n_samples += len(blk)
+            with defer_sigint():
+                for s in opened:
+                    s.write(blk)
+                if keep_samples:
+                    blocks.append(blk)
+                n_samples += len(blk)
 
         try:
             for s in sinks:

@@ -103,5 +103,6 @@ def test_ctrl_c_during_a_real_run_finishes_both_files(tmp_path):
     c = read_mcap(mcap)
     assert c.finished and not c.problems and c.status["reason"] == "interrupted"
     assert c.n_samples == int(c.status["n_samples"]) > 2000
+    assert (c.block.t[1:] > c.block.t[:-1]).all()  # no sample written twice
     s = rrd_summary(tmp_path / "run.rrd")
     assert not s["recovered"] and s["rows"]["/world/cable"] == c.n_samples
