@@ -10,7 +10,7 @@ from collections.abc import Callable
 
 from towline.signals import defer_sigint
 
-__all__ = ["BlockBuffer", "Worker", "defer_sigint", "fsync"]
+__all__ = ["BlockBuffer", "Worker", "WriterQueue", "defer_sigint", "fsync"]
 
 
 def fsync(f) -> None:
@@ -109,3 +109,39 @@ class BlockBuffer:
         with self._lock:
             self.n -= sum(len(b) for b in self._blocks[:k])
             del self._blocks[:k]
+
+
+class WriterQueue:
+    """What both sinks do with a block: buffer it, and have it written by the writer thread
+    (or, with ``threaded`` off or the thread 4 buffers behind, on the caller's thread)."""
+
+    def __init__(self, buffer_samples: int, threaded: bool = True):
+        self.pending = BlockBuffer(buffer_samples)
+        self.threaded = bool(threaded)
+        self.max_pending = 4 * self.pending.limit
+        self.worker: Worker | None = None
+
+    def start(self, interval_s: float, work: Callable[[], None], flush: Callable[[], None],
+              name: str) -> None:
+        self.worker = Worker(interval_s, work, flush, name)
+
+    @property
+    def error(self) -> BaseException | None:
+        """What stopped the writer thread, if anything did."""
+        return self.worker.error if self.worker is not None else None
+
+    def put(self, block, work: Callable[[], None]) -> None:
+        """Buffer the block; ``work`` (write what is buffered) runs on this thread or the
+        writer's once the buffer is full.  Raises what stopped the writer thread."""
+        if self.error is not None:
+            raise self.error
+        due = self.pending.add(block)
+        if not self.threaded or self.worker is None or self.pending.n >= self.max_pending:
+            if due:
+                work()
+        elif due:
+            self.worker.kick()
+
+    def stop(self) -> None:
+        if self.worker is not None:
+            self.worker.stop()

@@ -27,7 +27,7 @@ from lumped.stream import RunMeta, RunStatus, SampleBlock
 from . import schemas as S
 from . import _encode as E
 from ._encode import SCRATCH
-from ._safe import BlockBuffer, Worker, defer_sigint, fsync
+from ._safe import WriterQueue, defer_sigint, fsync
 from .errors import LogWriteError
 from .mcap_writer import McapWriter
 
@@ -140,14 +140,10 @@ class McapSink:
             raise ValueError(f"compression {compression!r}: allowed lz4, zstd, none")
         self._compression = compression
         self.buffer_samples = max(1, int(buffer_samples))
-        self._pending = BlockBuffer(self.buffer_samples)
-        # the writer thread may lag by this much before write() encodes on the caller's thread
-        self._max_pending = 4 * self.buffer_samples
-        self.threaded = bool(threaded)
+        self._q = WriterQueue(self.buffer_samples, threaded)
         self._lock = threading.RLock()
         self._file = None
         self._writer: McapWriter | None = None
-        self._worker: Worker | None = None
         self._t_safe = -math.inf  # s, the last sample in a chunk handed to the file
         self._n_safe = 0
         self._closed = False
@@ -213,8 +209,8 @@ class McapSink:
             h = math.sqrt(0.5)
             w.add_message(ch["tf"], 0, S.frame_transform(0, MAP, WORLD, (0, 0, 0), (h, 0, 0, h)))
             self._flush_locked()
-            self._worker = Worker(self.flush_interval_s, self._write_pending, self.flush,
-                                  "towline-mcap-writer")
+            self._q.start(self.flush_interval_s, self._write_pending, self.flush,
+                          "towline-mcap-writer")
 
     def write(self, block: SampleBlock) -> None:
         """Buffer the block.  The buffer is encoded and added to the open chunk once
@@ -224,18 +220,7 @@ class McapSink:
         the flush interval).  Raises LogWriteError once writing the file has failed."""
         if len(block) == 0 or self._writer is None or self._closed:
             return
-        self._raise_worker_error()
-        due = self._pending.add(block)
-        if not self.threaded or self._pending.n >= self._max_pending:
-            if due:  # no writer thread, or it lags far behind: write on this thread
-                self._write_pending()
-        elif due:
-            self._worker.kick()
-
-    def _raise_worker_error(self) -> None:
-        w = self._worker
-        if w is not None and w.error is not None:
-            raise w.error
+        self._q.put(block, self._write_pending)
 
     def _failed(self, e: OSError) -> LogWriteError:
         t = "" if not math.isfinite(self._t_safe) else f", up to t = {self._t_safe:.6g} s"
@@ -252,10 +237,10 @@ class McapSink:
         Ctrl-C is held back meanwhile, so no sample is written twice (a write that fails part
         way loses the rest of those blocks: the file is failing anyway, and says so)."""
         with self._lock, defer_sigint():
-            block, n = self._pending.peek()
+            block, n = self._q.pending.peek()
             if block is None or self._writer is None:
                 return
-            self._pending.drop(n)
+            self._q.pending.drop(n)
             try:
                 self._write_block(block)
             except OSError as e:
@@ -395,8 +380,7 @@ class McapSink:
         open() failed, and after a KeyboardInterrupt (Ctrl-C is held back while finishing)."""
         if self._closed:
             return
-        if self._worker is not None:
-            self._worker.stop()
+        self._q.stop()
         with defer_sigint(), self._lock:
             self._closed = True
             if self._writer is None:
@@ -404,7 +388,7 @@ class McapSink:
                     self._file.close()
                 return
             try:
-                failed = self._worker.error if self._worker is not None else None
+                failed = self._q.error
                 if failed is not None:  # try to finish the file all the same, then say why
                     try:
                         self._write_pending()

@@ -49,7 +49,7 @@ from lumped.stream import RunMeta, RunStatus, SampleBlock
 from towline.jit import njit
 
 from . import schemas as S
-from ._safe import BlockBuffer, Worker, defer_sigint
+from ._safe import WriterQueue, defer_sigint
 from .errors import LogWriteError
 
 TIMELINE = "sim_time"
@@ -309,8 +309,6 @@ class RerunSink:
         self.recording_id = recording_id
         self._rec = None
         self._lock = threading.RLock()
-        self._worker: Worker | None = None
-        self.threaded = bool(threaded)
         self._flush_failed: str | None = None
         self._closed = False
         self._dirty = False
@@ -320,9 +318,7 @@ class RerunSink:
         self._cable_tail: SampleBlock | None = None  # last sample, if its cable was skipped
         self._lut: np.ndarray | None = None
         self.buffer_samples = max(1, int(buffer_samples))
-        self._pending = BlockBuffer(self.buffer_samples)
-        # the writer thread may lag by this much before write() sends on the caller's thread
-        self._max_pending = 4 * self.buffer_samples
+        self._q = WriterQueue(self.buffer_samples, threaded)
         self.n_written = 0
         self.n_flushed = 0
 
@@ -357,35 +353,26 @@ class RerunSink:
                     f"model options: {meta.model_options}")
             rec.log("run_info", rr.TextDocument(info), static=True)
             rec.flush()
-            self._worker = Worker(self.flush_interval_s, self._send_pending, self.flush,
-                                  "towline-rrd-writer")
+            self._q.start(self.flush_interval_s, self._send_pending, self.flush,
+                          "towline-rrd-writer")
 
     def write(self, block: SampleBlock) -> None:
         """Buffer the block; whole columns go out (from the writer thread unless ``threaded``
         is off) once ``buffer_samples`` samples are waiting, at the writer's flush interval
         (wall clock) and at close, so that a simulator handing over small blocks costs a few
         send_columns calls per thousand samples, not 14 per block."""
-        k = len(block)
-        if k == 0 or self._rec is None or self._closed:
+        if len(block) == 0 or self._rec is None or self._closed:
             return
-        w = self._worker
-        if w is not None and w.error is not None:
-            raise w.error
-        due = self._pending.add(block)
-        if not self.threaded or self._pending.n >= self._max_pending:
-            if due:  # no writer thread, or it lags far behind: send on this thread
-                self._send_pending()
-        elif due:
-            w.kick()
+        self._q.put(block, self._send_pending)
 
     def _send_pending(self) -> None:
         with self._lock:
-            block, n_blocks = self._pending.peek()
+            block, n_blocks = self._q.pending.peek()
             if block is None or self._rec is None:
                 return
             sends, state = self._encode(block)  # interruptible: nothing touched yet
             with defer_sigint():  # out of the buffer first: a failed send is not repeated
-                self._pending.drop(n_blocks)
+                self._q.pending.drop(n_blocks)
                 self._send(sends)
                 trail = self._commit(block, state)
                 self._send_trail(trail)
@@ -533,8 +520,7 @@ class RerunSink:
         """Flush and finish the .rrd (with its footer).  Idempotent; Ctrl-C held back."""
         if self._closed:
             return
-        if self._worker is not None:
-            self._worker.stop()
+        self._q.stop()
         with defer_sigint(), self._lock:
             self._closed = True
             rec = self._rec
@@ -563,9 +549,8 @@ class RerunSink:
                         f"{self.path}: Rerun's file writer did not finish ({e}); the "
                         f"recording may be cut short: `towline info {self.path.name}` keeps "
                         f"its complete part") from None
-                w = self._worker
-                if w is not None and w.error is not None:
-                    raise w.error
+                if self._q.error is not None:
+                    raise self._q.error
             finally:
                 rec.disconnect()
                 self._rec = None
