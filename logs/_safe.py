@@ -24,11 +24,12 @@ def fsync(f) -> None:
 class Worker:
     """A sink's writer thread.  The sink's write() only buffers; when the buffer is full it
     kicks this thread, which runs ``work`` (encode and write what is buffered) while the
-    simulator goes on; it also runs ``work`` every ``work_interval_s`` of wall time, so that a
-    run with sparse output does not leave everything to close(): its numba blocks release the GIL, and so do the compiled encoder,
-    compression and file writes, so on a second core the logging is mostly hidden.  Every
-    ``interval_s`` of wall time it also runs ``flush`` (write out and fsync), so data handed to
-    the sink reaches the disk within about one interval even if no further block arrives.
+    simulator goes on.  The simulator's numba blocks release the GIL, and so do the compiled
+    encoder, the compression and the file writes, so on a second core the logging is mostly
+    hidden.  It also runs ``work`` every ``work_interval_s`` of wall time, so that a run with
+    sparse output does not leave everything to close(), and every ``interval_s`` it runs
+    ``flush`` (write out and fsync), so data handed to the sink reaches the disk within about
+    one interval even if no further block arrives.
 
     An exception in the thread stops it and is kept in :attr:`error`; the sink raises it at
     its next write() or at close()."""
