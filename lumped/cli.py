@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from towline.errors import EXIT_IO, EXIT_NOT_SETTLED, EXIT_SIGINT, EXIT_SIGTERM, InputError
+from towline.lumped.grading import SHARES as GRADING_SHARES
 from towline.lumped.steppers import KEYS as STEPPER_KEYS
 from towline.outputs import check_output_file, claim_free, release_claim, write_text
 
@@ -38,9 +39,11 @@ def register(subparsers) -> None:
     add_scenario_arguments(p)
     g = p.add_argument_group("lumped model and solver (also in the scenario's [lumped] table)")
     g.add_argument("-n", "--segments", metavar="N", help="number of segments (default 40)")
-    g.add_argument("--grading", choices=("uniform", "bend"),
-                   help="segment lengths: uniform (default) or bend (short segments where the "
-                        "steady straight tow bends sharply, near a heavy body)")
+    g.add_argument("--grading", choices=("uniform",) + tuple(GRADING_SHARES),
+                   help="segment lengths: uniform (default), bend (half the nodes where the "
+                        "steady straight tow bends sharply, near a heavy body) or mild (a "
+                        "tenth of them: the straight tow's bend resolved, the turn's error as "
+                        "uniform's)")
     g.add_argument("--stepper", choices=STEPPER_KEYS,
                    help="time stepper: implicit (TR-BDF2 with error control: the steps follow "
                         "the motion; default) or rk4 (the explicit reference: a fixed step at "

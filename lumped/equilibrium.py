@@ -436,7 +436,8 @@ def _continuation(system, opts, disc, guess, omega, czk, sp, xtol, max_iter):
 def equilibrium(system: System, n_segments: int | None = None, *,
                 options: LumpedOptions | None = None, speed: float | None = None,
                 curvature: float | None = None, guess: np.ndarray | None = None,
-                solution=None, xtol: float = 1e-12, max_iter: int = 60) -> Equilibrium:
+                solution=None, xtol: float = 1e-12, max_iter: int = 60,
+                density=None) -> Equilibrium:
     """The lumped model's steady state for a steady turn (curvature != 0, 1/m, > 0 port) or a
     straight tow (curvature 0), default the system's tow.
 
@@ -444,8 +445,9 @@ def equilibrium(system: System, n_segments: int | None = None, *,
     steady.solver.Solution), else the continuum solver's solution.  xtol: Newton stops when
     its step is below xtol * cable length and max |g| is at its round-off level
     (:func:`residual_tol`).  If Newton fails from the guess, continuation in EA from a soft
-    cable (:func:`_continuation`; Equilibrium.continuation lists its stages).  Raises
-    SolverError if neither converges."""
+    cable (:func:`_continuation`; Equilibrium.continuation lists its stages).  density:
+    (s_grid (m), rho (1/m)), a node density that places the nodes (model.layout) instead of
+    options.grading.  Raises SolverError if neither converges."""
     opts = options if options is not None else LumpedOptions(
         n_segments=n_segments if n_segments is not None else 40)
     if n_segments is not None and opts.n_segments != n_segments:
@@ -455,7 +457,7 @@ def equilibrium(system: System, n_segments: int | None = None, *,
     sp, k = _motion(system, speed, curvature)
     if k != 0.0 and sp <= 0.0:
         raise InputError("tow.speed", sp, "a speed > 0 (m/s) in a turn")
-    disc = discretize(system, opts)
+    disc = discretize(system, opts, density=density)
     if k != 0.0 and any(c != 0.0 for c in disc.current):
         raise InputError("lumped.current", list(disc.current), "no current in a steady turn")
     t0 = time.perf_counter()

@@ -25,7 +25,9 @@ from __future__ import annotations
 
 import numpy as np
 
-BEND_SHARE = 0.5
+#: a, the share of the nodes that follow the straight tow's bend, per lumped.grading
+SHARES = {"bend": 0.5, "mild": 0.1}
+BEND_SHARE = SHARES["bend"]
 N_GRID = 4001
 
 
@@ -45,9 +47,11 @@ def density(solution, length: float, share: float = BEND_SHARE) -> tuple[np.ndar
     return s, rho
 
 
-def straight_tow_density(system, section_EA) -> tuple[np.ndarray, np.ndarray]:
-    """density() from the steady straight tow of system at its tow speed and current, with the
-    lumped model's EA per section (N).  Raises InputError if there is none."""
+def straight_tow_density(system, section_EA, grading: str = "bend") -> tuple[np.ndarray,
+                                                                           np.ndarray]:
+    """density() with the share SHARES[grading] from the steady straight tow of system at its
+    tow speed and current, with the lumped model's EA per section (N).  Raises InputError if
+    there is none."""
     from towline.errors import InputError
 
     from .steady_link import steady_solution
@@ -56,7 +60,7 @@ def straight_tow_density(system, section_EA) -> tuple[np.ndarray, np.ndarray]:
     sol, res = steady_solution(system, section_EA, speed=tow.speed, curvature=0.0,
                                current=tow.current)
     if sol is None:
-        raise InputError("lumped.grading", "bend", "'uniform' here: the graded segmentation "
+        raise InputError("lumped.grading", grading, "'uniform' here: the graded segmentation "
                          "needs a steady straight tow of this line (" + res.message + ")")
-    return density(sol, system.cable.length)
+    return density(sol, system.cable.length, SHARES[grading])
 

@@ -46,6 +46,7 @@ from towline.steady.model import System
 from towline.errors import InputError
 from towline.units import parse
 
+from . import grading as _grading
 from . import packing as P
 from . import steppers as _steppers
 from .metrics import parse_band
@@ -58,7 +59,7 @@ RK4_RADIUS = 2.6  # |z| RK4 is stable for, in every direction between the imagin
 DEFAULT_TOL = 1.0e-4
 DEFAULT_STRETCH_LIMIT = 0.10
 DEFAULT_MAX_TIME = 20000.0  # s
-GRADINGS = ("uniform", "bend")
+GRADINGS = ("uniform",) + tuple(_grading.SHARES)  # ("uniform", "bend", "mild")
 STEPPERS = _steppers.KEYS  # the registry's keys (lumped/steppers)
 # The implicit stepper (TR-BDF2) is the default: every validation case gives with it what it
 # gives with RK4 (`towline validate --full`: the same 187 of 190 checks pass, the same three open
@@ -90,8 +91,9 @@ class LumpedOptions:
       is the largest step.
     settle_band: the band of the transient metrics' settling time (lumped/metrics.py):
       '5m' (absolute, length quantities) or '2%' (of the change over the leg).
-    grading: 'uniform' (equal segments in each piece between section joints and bodies) or
-      'bend' (short segments where the steady straight tow bends sharply, lumped/grading.py).
+    grading: 'uniform' (equal segments in each piece between section joints and bodies),
+      'bend' (half the nodes follow the bend of the steady straight tow: short segments
+      where it bends sharply, lumped/grading.py) or 'mild' (a tenth of them).
     """
 
     n_segments: int = DEFAULT_N
@@ -146,7 +148,8 @@ class LumpedOptions:
             raise InputError("lumped.stepper", self.stepper,
                              " or ".join(f"'{k}'" for k in STEPPERS))
         if self.grading not in GRADINGS:
-            raise InputError("lumped.grading", self.grading, "'uniform' or 'bend'")
+            raise InputError("lumped.grading", self.grading,
+                             ", ".join(f"'{k}'" for k in GRADINGS[:-1]) + f" or '{GRADINGS[-1]}'")
         if self.initial not in ("steady", "hanging"):
             raise InputError("lumped.initial", self.initial, "'steady' or 'hanging'")
         if self.current is not None:
@@ -323,10 +326,8 @@ def discretize(system: System, opts: LumpedOptions, *, max_speed: float | None =
     n = int(opts.n_segments)
     secs = system.line_sections()
     eas = [ea_of(system, opts, c) for c in secs]
-    if density is None and opts.grading == "bend":
-        from .grading import straight_tow_density
-
-        density = straight_tow_density(system, tuple(e[0] for e in eas))
+    if density is None and opts.grading != "uniform":
+        density = _grading.straight_tow_density(system, tuple(e[0] for e in eas), opts.grading)
     lay = layout(system, n, density)
     L0s = lay.L0
     ea_default = any(e[1] for e in eas)

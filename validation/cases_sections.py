@@ -3,6 +3,7 @@ segmentation of the lumped line (lumped/grading.py)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -210,3 +211,174 @@ def grading_straight_tow(ctx):
     fig.tight_layout()
     ctx.savefig(fig, "errors")
     return CaseResult(rows=rows, tables=["\n".join(tab)])
+
+
+def _step_density(edges, values) -> tuple[np.ndarray, np.ndarray]:
+    """(s_grid (m), rho (1/m)): a piecewise-constant node density, values[b] on [edges[b],
+    edges[b + 1]] (the grid repeats each inner edge, so the steps are exact)."""
+    sg = np.repeat(np.asarray(edges, float), 2)[1:-1]
+    return sg, np.repeat(np.asarray(values, float), 2)
+
+
+@case("grading-turn", "Graded segmentation and the turn's body radius: where the error is "
+      "made, what a grading can do", group="sections")
+def grading_turn(ctx):
+    """The paper's Fig. 5 case in its steady 1000 ft port turn at 6 kn: the lumped discrete
+    steady state against the continuum (like with like, as in grading-straight-tow), to find
+    where the turn's body radius error (0.39 % at N = 40, uniform) is made and what a
+    grading can do for the issue's 0.2 %.  (a) Error budget: the 40 uniform segments in 8
+    blocks of 5; block b refined alone (its segments halved, N = 45) removes 3/4 of its
+    O(h^2) contribution, so c_b = (e - e_b) / 0.75 (signed relative radius errors); also
+    the body-end and the top segment alone (the end rules), and the same turn with a cable
+    without inertia (mass 1e-4 of its own, no added mass, the same wet weight, in both
+    models): its radius error must be within 5 % of the real cable's (if the lumping of the
+    cable's mass, added mass and centripetal load made the error, it would change by its
+    share; 5 % as the budget's sum).  The contributions must add up
+    to the total e within 5 % (tolerance: the budget is a sum of local h^2 terms only if the
+    cross terms, O(h^3), are small; 5 % is ~10x the h^3 / h^2 ratio of one halving at these
+    orders).  (b) The best any grading can do with N segments: n_b ~ c_b^(1/3) segments in
+    block b minimizes sum c_b (5 / n_b)^2, giving 25 (sum c_b^(1/3))^3 / N^2; measured with
+    that density (piecewise constant) it must agree with the prediction within 5 % (same
+    reason), and it stays above the 0.2 % target: the check is that it does (kind 'min':
+    the case pins the finding that no grading reaches 0.2 % at N = 40; it fails the day a
+    better lumping rule lowers the turn's error, and the docs must then change).  (c)
+    lumped.grading = 'mild' (a tenth of the nodes follow the straight tow's bend): the
+    straight tow's targets at N = 40 (depth 0.2 %, body-end segment tension 1 % of T(l): the
+    targets themselves as tolerances), the turn's radius error within 5 % of uniform's (the
+    grading must not cost the turn: 5 % is one twentieth of the 2.7x that 'bend' costs it),
+    all three targets at N = 60, and the observed orders (N = 40, 80, 160) in 2 +- 0.3 (the
+    band of sections-turn)."""
+    from towline.lumped import packing as P
+    from towline.lumped.equilibrium import equilibrium
+    from towline.lumped.model import LumpedOptions
+    from towline.lumped.steady_link import steady_solution
+    from towline.steady.model import Tow
+
+    name = "grading-turn"
+    fig5 = system(preset("fig5"))
+    straight = replace(fig5, tow=Tow(speed=fig5.tow.speed))
+    length = fig5.cable.length
+    k = 1.0 / fig5.tow.turn_radius
+    ref = {}
+
+    def errors(sysm, curv, n, grading="uniform", density=None):
+        """Signed relative errors: body radius (turn), depth, and the body-end segment's
+        tension against T at its midpoint over T(l)."""
+        key = (id(sysm), curv)  # the systems below live as long as ref
+        eq = equilibrium(sysm, options=LumpedOptions(n_segments=n, grading=grading),
+                         curvature=curv, density=density, solution=ref.get(key))
+        if key not in ref:
+            ref[key] = steady_solution(sysm, eq.disc.section_EA, speed=sysm.tow.speed,
+                                       curvature=curv)[0]
+        sol = ref[key]
+        s = P.node_arc_lengths(eq.disc.prm)
+        t0 = float(sol.profile([0.5 * s[1]]).T[0])
+        return {"radius": (eq.body_radius - sol.R0) / sol.R0 if curv else math.nan,
+                "depth": (eq.depth - sol.depth) / sol.depth,
+                "seg0": (eq.tension[0] - t0) / sol.T_vehicle,
+                "L0_min": float(eq.disc.layout.L0.min()),
+                "L0_max": float(eq.disc.layout.L0.max())}
+
+    n, nb = 40, 8
+    per = n // nb
+    h = length / n
+    e0 = errors(fig5, k, n)["radius"]
+    edges = np.linspace(0.0, length, nb + 1)
+    contrib = []
+    for b in range(nb):
+        vals = np.ones(nb)
+        vals[b] = 2.0
+        eb = errors(fig5, k, n + per, density=_step_density(edges, vals))["radius"]
+        contrib.append((e0 - eb) / 0.75)
+    contrib = np.array(contrib)
+    ends = {}
+    for j, what in ((0, "body-end segment"), (n - 1, "top segment (at the vehicle)")):
+        cut = np.array([0.0, j * h, (j + 1) * h, length])
+        cut = cut[np.concatenate([[True], np.diff(cut) > 0])]
+        vals = np.where(np.isclose(cut[:-1], j * h), 2.0, 1.0)
+        ends[what] = (e0 - errors(fig5, k, n + 1, density=_step_density(cut, vals))["radius"]) \
+            / 0.75
+    c5, fl = fig5.cable, fig5.fluid
+    inert = replace(fig5, cable=replace(c5, weight_per_length=None,
+                                        mass_per_length=1e-4 * c5.mass(fl),
+                                        wet_weight_per_length=c5.wet_weight(fl),
+                                        normal_added_mass_per_length=0.0))
+    e_inert = errors(inert, k, n)["radius"]
+    root = np.cbrt(np.abs(contrib))
+    best_pred = per * per * float(root.sum()) ** 3 / (n * n)
+    best = abs(errors(fig5, k, n, density=_step_density(edges, root))["radius"])
+    uni_s = errors(straight, 0.0, n)
+    mild = {m: (errors(straight, 0.0, m, "mild"), errors(fig5, k, m, "mild"))
+            for m in (40, 60, 80, 160)}
+    bend = errors(fig5, k, n, "bend")["radius"]
+    ms, mt = mild[40]
+    rows = [check(name, "N=40 uniform: turn radius error budget, sum of the 8 blocks / total",
+                  float(contrib.sum()) / e0, 1.0, 0.05),
+            check(name, "N=40 uniform: turn radius error, cable without inertia vs with",
+                  e_inert, e0, 0.05),
+            check(name, "N=40, best grading from the budget: measured vs predicted radius error",
+                  best, best_pred, 0.05),
+            check(name, "N=40, best grading: turn radius error (stays above the 0.2 % target)",
+                  best, 0, 0.002, kind="min"),
+            check(name, "N=40 mild: straight-tow depth error", abs(ms["depth"]), 0, 0.002,
+                  kind="max"),
+            check(name, "N=40 mild: straight-tow body-end segment T error / T(l)",
+                  abs(ms["seg0"]), 0, 0.01, kind="max"),
+            check(name, "N=40 mild: turn radius error vs uniform's", abs(mt["radius"]), abs(e0),
+                  0.05),
+            check(name, "N=60 mild: turn radius error", abs(mild[60][1]["radius"]), 0, 0.002,
+                  kind="max"),
+            check(name, "N=60 mild: straight-tow depth error", abs(mild[60][0]["depth"]), 0,
+                  0.002, kind="max"),
+            check(name, "N=60 mild: straight-tow body-end segment T error / T(l)",
+                  abs(mild[60][0]["seg0"]), 0, 0.01, kind="max")]
+    ns = (40, 80, 160)
+    for key, label, i in (("depth", "straight-tow depth", 0), ("seg0", "straight-tow body-end T",
+                                                                   0), ("radius", "turn radius", 1)):
+        rows.append(check(name, f"mild: observed order of the {label} error (N = 40..160)",
+                          observed_order(ns, [abs(mild[m][i][key]) for m in ns]), 2.0, 0.3,
+                          kind="abs"))
+    budget = ["| where (s from the body) | contribution to the N = 40 radius error |",
+              "|---|---|"]
+    for b in range(nb):
+        budget.append(f"| block {b + 1}: {edges[b]:.0f}-{edges[b + 1]:.0f} m | "
+                      f"{100 * contrib[b]:+.4f}% |")
+    for what, c in ends.items():
+        budget.append(f"| of which the {what} | {100 * c:+.4f}% |")
+    budget.append(f"| sum / total (uniform, N = 40) | {100 * contrib.sum():+.4f}% / "
+                  f"{100 * e0:+.4f}% |")
+    budget.append(f"| total with a cable without inertia | {100 * e_inert:+.4f}% |")
+    tab = ["| grading | N | straight depth err | straight body-end T err / T(l) | "
+           "turn radius err | shortest / longest segment (m) |", "|---|---|---|---|---|---|",
+           f"| uniform | 40 | {100 * abs(uni_s['depth']):.4f}% | {100 * abs(uni_s['seg0']):.4f}% "
+           f"| {100 * abs(e0):.4f}% | {h:.1f} / {h:.1f} |",
+           f"| bend | 40 | | | {100 * abs(bend):.4f}% | |",
+           f"| best for the turn (budget) | 40 | | | {100 * best:.4f}% (predicted "
+           f"{100 * best_pred:.4f}%) | |"]
+    for m, (es, et) in mild.items():
+        tab.append(f"| mild | {m} | {100 * abs(es['depth']):.4f}% | {100 * abs(es['seg0']):.4f}% "
+                   f"| {100 * abs(et['radius']):.4f}% | {es['L0_min']:.1f} / {es['L0_max']:.1f} |")
+    fig, (ax, bx) = plt().subplots(1, 2, figsize=(9, 3.8))
+    mid = 0.5 * (edges[1:] + edges[:-1])
+    ax.bar(mid, 100 * contrib, width=0.8 * (edges[1] - edges[0]), color="tab:blue")
+    ax.set_xlabel("s from the body (m)")
+    ax.set_ylabel("contribution to the radius error (%)")
+    ax.set_title(f"turn, uniform N = 40: total {100 * e0:.3f} %", fontsize=9)
+    ax.grid(alpha=0.3)
+    ms_ = np.array(list(mild))
+    bx.loglog(ms_, [100 * abs(mild[m][1]["radius"]) for m in ms_], "o-", label="mild: turn radius")
+    bx.loglog(ms_, [100 * abs(mild[m][0]["depth"]) for m in ms_], "s-",
+              label="mild: straight depth")
+    bx.loglog(ms_, [100 * abs(mild[m][0]["seg0"]) for m in ms_], "^-",
+              label="mild: straight body-end T")
+    bx.loglog([40], [100 * abs(e0)], "o", mfc="none", ms=9, label="uniform N = 40: turn radius")
+    bx.loglog([40], [100 * best], "D", mfc="none", ms=9, label="best grading N = 40: turn radius")
+    bx.axhline(0.2, color="r", lw=0.6, ls="--")
+    bx.axhline(1.0, color="r", lw=0.6, ls=":")
+    bx.set_xlabel("segments N")
+    bx.set_ylabel("error vs steady (%)")
+    bx.grid(alpha=0.3, which="both")
+    bx.legend(fontsize=6)
+    fig.tight_layout()
+    ctx.savefig(fig, "budget")
+    return CaseResult(rows=rows, tables=["\n".join(budget), "\n".join(tab)])
