@@ -8,16 +8,29 @@ grading equidistributes the node density
 
     rho(s) = (1 - a) / l + a sqrt(kappa(s)) / int_0^l sqrt(kappa) ds      (1/m)
 
-(a = BEND_SHARE of the nodes follow the bend, the rest are spread evenly), with kappa (1/m)
-the curvature of the steady STRAIGHT tow at the scenario's speed (steady/solver.py: elastic,
-the lumped model's EA, Morison added mass): the sharpest bend a tow has, within tens of metres
-of a heavy body.  h ~ kappa^-1/2 equalizes a second-order rule's local error h^2 kappa; the
-density is a fixed smooth function of s, so refining N keeps the error O(N^-2).
+(a share a of the nodes follow the bend, the rest are spread evenly: a = 0.5 for
+lumped.grading = 'bend', 0.1 for 'mild'; SHARES), with kappa (1/m) the curvature of the
+steady STRAIGHT tow at the scenario's speed (steady/solver.py: elastic, the lumped model's EA,
+Morison added mass): the sharpest bend a tow has, within tens of metres of a heavy body.
+h ~ kappa^-1/2 equalizes a second-order rule's local error h^2 kappa; the density is a fixed
+smooth function of s, so refining N keeps the error O(N^-2).
 
-Measured on the paper's Fig. 5 case (tests/test_grading.py; docs/sections.md): the straight
-tow's body depth error at N = 40 falls from 1.1 % to 0.004 %, the body-end segment's tension
-error from 4.6 % to 0.06 % of T(l); the turn's settled body radius error rises from 0.39 % to
-1.05 % (its error is spread along the line, not in a bend, and fewer nodes are left there).
+Measured on the paper's Fig. 5 case at N = 40 (validation cases grading-straight-tow and
+grading-turn; docs/sections.md), errors against the continuum, like with like:
+
+    grading   straight depth   straight body-end T / T(l)   turn body radius
+    uniform   1.113 %          4.573 %                      0.388 %
+    bend      0.0037 %         0.056 %                      1.050 %
+    mild      0.063 %          0.775 %                      0.396 %
+
+'mild' meets the issue's straight-tow targets (0.2 %, 1 %) at the turn's uniform error; the
+turn's 0.2 % is out of reach of any grading at N = 40.  Its error is made along the whole
+line, with the same sign everywhere (grading-turn's budget: 0.11 % in the lowest eighth, about
+0.04 % in each of the others; the body-end segment 0.03 %, the top one 0.004 %; a cable
+without inertia has the same error, so it is not the lumping of mass, added mass or
+centripetal load): the best grading for it (n ~ c^1/3 per region) gives 0.368 %.  'bend'
+moves half the nodes into the bend and doubles the other segments, so the turn's error
+there grows ~4x.  'mild' meets all three at N = 60 (turn 0.175 %).
 """
 
 from __future__ import annotations
