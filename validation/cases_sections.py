@@ -168,7 +168,7 @@ def grading_straight_tow(ctx):
     straight-tow case's finding).  The graded error must still fall as O(N^-2): observed
     order over N = 20..80 of 2 +- 0.3.  The turn's body radius with the same grading is shown
     too (0.2 % asked; not reached: the turn's error is spread along the line, and the grading
-    moves nodes away from it).  Tolerances: the targets themselves (0.2 %, 1 %), and +- 0.3 on
+    moves nodes away from it; grading-turn measures where it is made).  Tolerances: the targets themselves (0.2 %, 1 %), and +- 0.3 on
     the order as in sections-turn."""
     name = "grading-straight-tow"
     fig5 = system(preset("fig5"))
@@ -246,8 +246,9 @@ def grading_turn(ctx):
     straight tow's targets at N = 40 (depth 0.2 %, body-end segment tension 1 % of T(l): the
     targets themselves as tolerances), the turn's radius error within 5 % of uniform's (the
     grading must not cost the turn: 5 % is one twentieth of the 2.7x that 'bend' costs it),
-    all three targets at N = 60, and the observed orders (N = 40, 80, 160) in 2 +- 0.3 (the
-    band of sections-turn)."""
+    all three targets at N = 60, the straight tow's largest segment tension error at N = 80
+    within the 1 % of T(l) the straight-tow case asks (uniform: 2.46 %, its finding), and the
+    observed orders (N = 40, 80, 160) in 2 +- 0.3 (the band of sections-turn)."""
     from towline.lumped import packing as P
     from towline.lumped.equilibrium import equilibrium
     from towline.lumped.model import LumpedOptions
@@ -272,10 +273,10 @@ def grading_turn(ctx):
                                        curvature=curv)[0]
         sol = ref[key]
         s = P.node_arc_lengths(eq.disc.prm)
-        t0 = float(sol.profile([0.5 * s[1]]).T[0])
+        dT = (eq.tension - sol.profile(0.5 * (s[1:] + s[:-1])).T) / sol.T_vehicle
         return {"radius": (eq.body_radius - sol.R0) / sol.R0 if curv else math.nan,
                 "depth": (eq.depth - sol.depth) / sol.depth,
-                "seg0": (eq.tension[0] - t0) / sol.T_vehicle,
+                "seg0": float(dT[0]), "segmax": float(np.abs(dT).max()),
                 "L0_min": float(eq.disc.layout.L0.min()),
                 "L0_max": float(eq.disc.layout.L0.max())}
 
@@ -331,7 +332,9 @@ def grading_turn(ctx):
             check(name, "N=60 mild: straight-tow depth error", abs(mild[60][0]["depth"]), 0,
                   0.002, kind="max"),
             check(name, "N=60 mild: straight-tow body-end segment T error / T(l)",
-                  abs(mild[60][0]["seg0"]), 0, 0.01, kind="max")]
+                  abs(mild[60][0]["seg0"]), 0, 0.01, kind="max"),
+            check(name, "N=80 mild: straight-tow max segment T error / T(l) (uniform: 2.46 %)",
+                  mild[80][0]["segmax"], 0, 0.01, kind="max")]
     ns = (40, 80, 160)
     for key, label, i in (("depth", "straight-tow depth", 0), ("seg0", "straight-tow body-end T",
                                                                    0), ("radius", "turn radius", 1)):
