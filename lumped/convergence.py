@@ -146,30 +146,44 @@ def current_along(current: np.ndarray, heading: float) -> float | None:
 
 
 def leg_reference(system, options, speed: float, curvature: float, current: np.ndarray,
-                  heading: float, stability_check: bool = True) -> Reference:
+                  heading: float, stability_check: bool = True, profile=None) -> Reference:
     """Reference of a leg at speed (m/s) and curvature (1/m, > 0 port; 0 straight) in the
-    inertial current (m/s, (3,)) at the leg's heading (rad; straight legs): every discrete
-    steady state, or why there is none."""
+    inertial current (m/s, (3,)), or the current's profile (steady/current.py Current,
+    inertial; lumped/model.py Discretization.profile), at the leg's heading (rad; straight
+    legs): every discrete steady state, or why there is none.  A straight leg in a current
+    across its course or varying with depth is compared in the leg's own frame (the system's
+    [current] rotated to it: the steady solver's MODE_FLOW)."""
+    from towline.steady.current import Current
     from .equilibrium import equilibrium, stability
     from .model import discretize
     from .steady_link import reference_system
     from towline.steady.solver import SolveOptions, solve
 
     cur = np.asarray(current, dtype=float)
+    flow = None  # the current in the leg's frame, when the steady straight tow needs MODE_FLOW
     if curvature != 0.0:
-        if np.any(cur != 0.0):
+        if np.any(cur != 0.0) or profile is not None:
             return Reference(reason="no steady reference: a current during a turn has no "
                                     "steady state (the flow past the turning cable changes "
                                     "with heading)")
         c_steady = 0.0
         opts = replace(options, current=(0.0, 0.0, 0.0))
+        system = replace(system, current=None)  # (a zero [current]: no current either)
     else:
-        c_steady = current_along(cur, heading)
+        c_steady = current_along(cur, heading) if profile is None else None
         if c_steady is None:
-            return Reference(reason="no steady reference: the current is not along the "
-                                    "course (the steady straight tow takes a current along "
-                                    "it only)")
-        opts = replace(options, current=(-c_steady, 0.0, 0.0))  # heading-0 vehicle frame
+            if profile is None and cur[1] != 0.0:
+                return Reference(reason="no steady reference: the current has a vertical "
+                                        "component (the steady straight tow takes a "
+                                        "horizontal current)")
+            flow = (profile if profile is not None
+                    else Current.uniform_of(float(cur[0]), float(cur[2]))).rotated(heading)
+            c_steady = 0.0
+            system = replace(system, tow=replace(system.tow, current=0.0), current=flow)
+            opts = replace(options, current=None)  # the system's, in the leg's frame
+        else:
+            opts = replace(options, current=(-c_steady, 0.0, 0.0))  # heading-0 vehicle frame
+            system = replace(system, current=None)  # (a uniform [current] along the course)
     ea = discretize(system, opts).section_EA  # N, per section
     try:
         sysr = reference_system(system, ea, speed=speed, curvature=curvature,

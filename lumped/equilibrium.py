@@ -458,7 +458,7 @@ def equilibrium(system: System, n_segments: int | None = None, *,
     if k != 0.0 and sp <= 0.0:
         raise InputError("tow.speed", sp, "a speed > 0 (m/s) in a turn")
     disc = discretize(system, opts, density=density)
-    if k != 0.0 and any(c != 0.0 for c in disc.current):
+    if k != 0.0 and (any(c != 0.0 for c in disc.current) or disc.profile is not None):
         raise InputError("lumped.current", list(disc.current), "no current in a steady turn")
     t0 = time.perf_counter()
     if guess is None:

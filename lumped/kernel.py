@@ -14,7 +14,9 @@ Per segment (forces lumped half to each end node), each law from steady/forces.p
   if ``eps = L/L0 - 1 > 0`` and ``T >= 0``, else 0 (N); ``c_int`` (N s) is internal axial
   damping (it vanishes in rigid motion, so it does not move a steady state);
 * hydrodynamic forces on the STRETCHED length ``L`` (docs/DERIVATION.md, section 6), evaluated on
-  the relative velocity ``V = (v_j + v_{j+1})/2 - current``: normal drag ``f_n`` along
+  the relative velocity ``V = (v_j + v_{j+1})/2 - current``, the current taken at the depth of
+  the segment's midpoint ``-(y_j + y_{j+1})/2`` when it has a profile (packing I_NCUR,
+  steady/current.py ``flow_at``; a point body: at its node's depth): normal drag ``f_n`` along
   ``n = -V_perp / |V_perp|`` (Eqs. 22-26), tangential drag ``f_t tau`` (Eq. 27, signed), side
   force ``f_s b`` with ``b = V x tau / |V x tau|`` (Eq. 28);
 * wet weight ``w L0`` (Eq. 13, per UNSTRETCHED length) along ``-y``;
@@ -32,7 +34,9 @@ The right-hand side is written once, per segment (``_seg_geom``, ``_seg_coeffs``
 and per node (``_node_acc``, ``_point_loads``), all inlined.  ``general`` is ``None`` for
 constant-coefficient laws on every segment (packing I_SIMPLE) and then the force laws reduce,
 at compile time, to their quadratic coefficients (no Reynolds number, no side force); else any
-array, and the laws of steady/forces.py are called per segment.  Two loops drive these
+array, and the laws of steady/forces.py are called per segment.  ``profile`` likewise: ``None``
+for a uniform current (the header's I_CURX..Z, compiled in as today), else prm, and the
+current is looked up per segment and per point body (``_flow``).  Two loops drive these
 pieces over two storage layouts: ``rhs`` on (N+1, 3) arrays (the implicit stepper, the steady
 state, tensions, and RK4 beyond MAX_SOA_SEGMENTS) and run_block's structure-of-arrays block,
 whose passes LLVM vectorizes (see the section comment there).
@@ -49,13 +53,14 @@ from numba import types
 from numba.extending import intrinsic, overload
 
 from towline.jit import njit
+from towline.steady.current import flow_at
 from towline.steady.forces import (axial_tension, body_drag, body_lift, normal_drag, side_force,
                                    tangential_drag)
 
 from .packing import (B_CDA, B_CLA, B_DREF, B_LAW, B_NODE, B_W, G_CD, G_CDLAW, G_CL, G_CT,
                       G_CTLAW, G_D, G_EA, G_HMA, G_HW, G_IL0, G_KN, G_KS, G_KT, G_LAY, I_CURX,
-                      I_CURY, I_CURZ, I_MU, I_NBODY, I_RHO, I_SIMPLE, I_STRETCH, N_E1, N_E2,
-                      N_IA, body, node, seg)
+                      I_CURY, I_CURZ, I_MU, I_NBODY, I_NCUR, I_NSEG, I_RHO, I_SIMPLE,
+                      I_STRETCH, N_E1, N_E2, N_IA, body, cur_table, node, seg)
 from .path import vehicle_state
 
 OK, BLOWUP_NAN, BLOWUP_STRETCH = 0, 1, 2
@@ -76,6 +81,26 @@ def simple_laws(prm):
 def law_arg(prm):
     """The ``general`` argument of the kernels for prm: None (constant coefficients) or prm."""
     return None if _simple_laws_py(prm) else prm
+
+
+def profile_arg(prm):
+    """The ``profile`` argument of the kernels for prm: None (a uniform current) or prm."""
+    return None if prm[I_NCUR] == 0.0 else prm
+
+
+@njit(inline="always")
+def _flow(profile_prm, y, cx, cy, cz):
+    """The current (m/s, inertial) at height y (m; depth -y): the uniform (cx, cy, cz) when
+    profile_prm is None (compiled away) or has no profile, else its table (packing
+    I_NCUR) by steady/current.py flow_at (horizontal: cy stays)."""
+    if profile_prm is None:
+        return cx, cy, cz
+    k = int(profile_prm[I_NCUR])
+    if k == 0:
+        return cx, cy, cz
+    o = cur_table(int(profile_prm[I_NSEG]), int(profile_prm[I_NBODY]))
+    ax, az = flow_at(profile_prm, o, k, -y)
+    return ax, cy, az
 
 
 # ----------------------------------------------------------------------------- the RHS, once
@@ -182,9 +207,10 @@ def _point_loads(vx, vy, vz, prm, o, rho, mu, cx, cy, cz):
 
 
 @njit(error_model="numpy")
-def _rhs(r, v, prm, acc, tension, general):
+def _rhs(r, v, prm, acc, tension, general, profile=None):
     """rhs on (N+1, 3) arrays, one pass over the segments (after segment j node j has all
-    its loads and is solved).  acc doubles as the point loads' scratch (no allocation)."""
+    its loads and is solved).  acc doubles as the point loads' scratch (no allocation).
+    profile: None (uniform current) or prm (the current at each depth, _flow)."""
     nseg = r.shape[0] - 1
     rho = prm[I_RHO]
     mu = prm[I_MU]
@@ -198,7 +224,8 @@ def _rhs(r, v, prm, acc, tension, general):
     for k in range(int(prm[I_NBODY])):
         o = body(nseg, k)
         i = int(prm[o + B_NODE])
-        gx, gy, gz = _point_loads(v[i, 0], v[i, 1], v[i, 2], prm, o, rho, mu, cx, cy, cz)
+        qx, qy, qz = _flow(profile, r[i, 1], cx, cy, cz)
+        gx, gy, gz = _point_loads(v[i, 0], v[i, 1], v[i, 2], prm, o, rho, mu, qx, qy, qz)
         acc[i, 0] += gx
         acc[i, 1] += gy
         acc[i, 2] += gz
@@ -212,11 +239,12 @@ def _rhs(r, v, prm, acc, tension, general):
     t1z = 0.0
     h1 = 0.0
     for j in range(nseg):
+        fx, fy, fz = _flow(profile, 0.5 * (r[j, 1] + r[j + 1, 1]), cx, cy, cz)
         L, tx, ty, tz, eps, ten, ux, uy, uz, vt, px, py, pz = _seg_geom(
             r[j, 0], r[j, 1], r[j, 2], r[j + 1, 0], r[j + 1, 1], r[j + 1, 2],
             v[j, 0], v[j, 1], v[j, 2], v[j + 1, 0], v[j + 1, 1], v[j + 1, 2],
             prm[seg(nseg, G_IL0) + j], prm[seg(nseg, G_EA) + j], prm[seg(nseg, G_CL) + j],
-            cx, cy, cz)
+            fx, fy, fz)
         if eps > eps_max:
             eps_max = eps
         tension[j] = ten
@@ -251,8 +279,9 @@ def rhs(r, v, prm, acc, tension):
     The general laws for every line (the implicit stepper and the steady state call this from
     compiled code, where a choice on prm's value would compile both specializations; their
     cost is in the Jacobians and the linear algebra, not here).  RK4 and tensions() choose
-    the constant-coefficient specialization in Python (law_arg)."""
-    return _rhs(r, v, prm, acc, tension, prm)
+    the constant-coefficient specialization in Python (law_arg).  The current: prm's
+    profile if it has one (a run-time test on I_NCUR; uniform: the header's, as before)."""
+    return _rhs(r, v, prm, acc, tension, prm, prm)
 
 
 # ----------------------------------------------------------------------------- SoA path
@@ -306,6 +335,7 @@ def _load_params_soa(nseg, B, prm):
 
 @njit(inline="always", error_model="numpy")
 def _seg_geom_soa(B, j, cx, cy, cz):
+    """_seg_geom of segment j of the stage state Y, in the current (cx, cy, cz) (m/s)."""
     return _seg_geom(B[Y_RX + j], B[Y_RY + j], B[Y_RZ + j], B[Y_RX + j + 1], B[Y_RY + j + 1],
                      B[Y_RZ + j + 1], B[Y_VX + j], B[Y_VY + j], B[Y_VZ + j], B[Y_VX + j + 1],
                      B[Y_VY + j + 1], B[Y_VZ + j + 1], B[P_IL0 + j], B[P_EA + j], B[P_CL + j],
@@ -313,14 +343,15 @@ def _seg_geom_soa(B, j, cx, cy, cz):
 
 
 @njit(error_model="numpy")
-def _segments_soa(nseg, B, prm):
+def _segments_soa(nseg, B, prm, profile=None):
     """Constant coefficients: per segment j of the stage state Y into the W rows: tension T
-    (N), strain (-), unit tangent tau and H (N, _seg_h)."""
+    (N), strain (-), unit tangent tau and H (N, _seg_h).  profile: as _rhs's."""
     cx = prm[I_CURX]
     cy = prm[I_CURY]
     cz = prm[I_CURZ]
     for j in range(nseg):
-        L, tx, ty, tz, eps, ten, ux, uy, uz, vt, px, py, pz = _seg_geom_soa(B, j, cx, cy, cz)
+        fx, fy, fz = _flow(profile, 0.5 * (B[Y_RY + j] + B[Y_RY + j + 1]), cx, cy, cz)
+        L, tx, ty, tz, eps, ten, ux, uy, uz, vt, px, py, pz = _seg_geom_soa(B, j, fx, fy, fz)
         vn = math.sqrt(px * px + py * py + pz * pz)
         c_t, c_n, c_s = _seg_coeffs(L, vt, vn, B[P_KN + j], B[P_KT + j], prm, nseg, j, None)
         hx, hy, hz = _seg_h(c_t, c_n, c_s, tx, ty, tz, ux, uy, uz, px, py, pz, B[P_HW + j],
@@ -336,14 +367,15 @@ def _segments_soa(nseg, B, prm):
 
 
 @njit(error_model="numpy")
-def _geometry_soa(nseg, B, prm):
+def _geometry_soa(nseg, B, prm, profile=None):
     """General laws, pass 1 (vectorized): tension, strain, tangent, stretched length L (m),
     V_t (signed) and V_n = |V_perp| (m/s), Eq. (21)."""
     cx = prm[I_CURX]
     cy = prm[I_CURY]
     cz = prm[I_CURZ]
     for j in range(nseg):
-        L, tx, ty, tz, eps, ten, ux, uy, uz, vt, px, py, pz = _seg_geom_soa(B, j, cx, cy, cz)
+        fx, fy, fz = _flow(profile, 0.5 * (B[Y_RY + j] + B[Y_RY + j + 1]), cx, cy, cz)
+        L, tx, ty, tz, eps, ten, ux, uy, uz, vt, px, py, pz = _seg_geom_soa(B, j, fx, fy, fz)
         B[W_TEN + j] = ten
         B[W_EPS + j] = eps
         B[W_TX + j] = tx
@@ -367,18 +399,19 @@ def _laws_soa(nseg, B, prm):
 
 
 @njit(error_model="numpy")
-def _drag_soa(nseg, B, prm):
+def _drag_soa(nseg, B, prm, profile=None):
     """General laws, pass 3 (vectorized): H per segment (_seg_h) into the W_H rows."""
     cx = prm[I_CURX]
     cy = prm[I_CURY]
     cz = prm[I_CURZ]
     for j in range(nseg):
+        fx, fy, fz = _flow(profile, 0.5 * (B[Y_RY + j] + B[Y_RY + j + 1]), cx, cy, cz)
         tx = B[W_TX + j]
         ty = B[W_TY + j]
         tz = B[W_TZ + j]
-        ux = 0.5 * (B[Y_VX + j] + B[Y_VX + j + 1]) - cx
-        uy = 0.5 * (B[Y_VY + j] + B[Y_VY + j + 1]) - cy
-        uz = 0.5 * (B[Y_VZ + j] + B[Y_VZ + j + 1]) - cz
+        ux = 0.5 * (B[Y_VX + j] + B[Y_VX + j + 1]) - fx
+        uy = 0.5 * (B[Y_VY + j] + B[Y_VY + j + 1]) - fy
+        uz = 0.5 * (B[Y_VZ + j] + B[Y_VZ + j + 1]) - fz
         vt = B[W_VT + j]
         hx, hy, hz = _seg_h(B[W_CT + j], B[W_CN + j], B[W_CS + j], tx, ty, tz, ux, uy, uz,
                             ux - vt * tx, uy - vt * ty, uz - vt * tz, B[P_HW + j], prm)
@@ -388,8 +421,9 @@ def _drag_soa(nseg, B, prm):
 
 
 @njit
-def _points_soa(nseg, B, prm):
-    """Point bodies' loads (_point_loads at the stage velocity) into the F rows."""
+def _points_soa(nseg, B, prm, profile=None):
+    """Point bodies' loads (_point_loads at the stage velocity, in the current at the node's
+    depth) into the F rows."""
     rho = prm[I_RHO]
     mu = prm[I_MU]
     cx = prm[I_CURX]
@@ -398,18 +432,19 @@ def _points_soa(nseg, B, prm):
     for k in range(int(prm[I_NBODY])):
         o = body(nseg, k)
         i = int(prm[o + B_NODE])
-        gx, gy, gz = _point_loads(B[Y_VX + i], B[Y_VY + i], B[Y_VZ + i], prm, o, rho, mu, cx,
-                                  cy, cz)
+        fx, fy, fz = _flow(profile, B[Y_RY + i], cx, cy, cz)
+        gx, gy, gz = _point_loads(B[Y_VX + i], B[Y_VY + i], B[Y_VZ + i], prm, o, rho, mu, fx,
+                                  fy, fz)
         B[F_X + i] = gx
         B[F_Y + i] = gy
         B[F_Z + i] = gz
 
 
 @njit(error_model="numpy")
-def _nodes_soa(nseg, B, prm):
+def _nodes_soa(nseg, B, prm, profile=None):
     """Accelerations (m/s^2) of the free nodes into the A rows from the W, P and F rows
     (_node_acc; the end node has no lower segment: h1 = 0)."""
-    _points_soa(nseg, B, prm)
+    _points_soa(nseg, B, prm, profile)
     for j in range(1, nseg):
         tx = B[W_TX + j]
         ty = B[W_TY + j]
@@ -441,31 +476,32 @@ def _nodes_soa(nseg, B, prm):
     B[A_Z] = az
 
 
-def _seg_soa(nseg, B, prm, general):
+def _seg_soa(nseg, B, prm, general, profile=None):
     """The segment pass of the SoA right-hand side.  In compiled code _seg_soa_typed picks the
     pass while typing; called from Python it runs the same compiled passes."""
     if general is None:
-        _segments_soa(nseg, B, prm)
+        _segments_soa(nseg, B, prm, profile)
     else:
-        _geometry_soa(nseg, B, prm)
+        _geometry_soa(nseg, B, prm, profile)
         _laws_soa(nseg, B, prm)
-        _drag_soa(nseg, B, prm)
+        _drag_soa(nseg, B, prm, profile)
 
 
 @overload(_seg_soa, jit_options={"error_model": "numpy"})
-def _seg_soa_typed(nseg, B, prm, general):
+def _seg_soa_typed(nseg, B, prm, general, profile=None):
     """general None (constant coefficients): one vectorized loop; else (any array) geometry,
     laws, drag.  Chosen on the argument's type while typing, so a run compiles only the pass
-    it uses (an `if general is None` is not pruned for an array argument)."""
+    it uses (an `if general is None` is not pruned for an array argument).  profile: None
+    (uniform current) or prm, passed on (_flow)."""
     if isinstance(general, types.NoneType):
-        def impl(nseg, B, prm, general):
-            _segments_soa(nseg, B, prm)
+        def impl(nseg, B, prm, general, profile=None):
+            _segments_soa(nseg, B, prm, profile)
         return impl
 
-    def impl(nseg, B, prm, general):
-        _geometry_soa(nseg, B, prm)
+    def impl(nseg, B, prm, general, profile=None):
+        _geometry_soa(nseg, B, prm, profile)
         _laws_soa(nseg, B, prm)
-        _drag_soa(nseg, B, prm)
+        _drag_soa(nseg, B, prm, profile)
     return impl
 
 
@@ -592,10 +628,10 @@ def _finish(nseg, B, h6):
 
 @njit(nogil=True)  # the GIL is released: a sink's writer thread runs meanwhile
 def _run_block_soa(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
-                   out_r, out_v, out_ten, out_step, general):
+                   out_r, out_v, out_ten, out_step, general, profile=None):
     """run_block on the SoA block (at most MAX_SOA_SEGMENTS segments): the same steps and
     stage order as _run_block_general.  general: None for simple_laws, else any array (see
-    _seg_soa)."""
+    _seg_soa); profile: None for a uniform current, else prm (profile_arg)."""
     n = r.shape[0]
     nseg = n - 1
     B = np.zeros(N_ROWS * S)
@@ -634,25 +670,25 @@ def _run_block_soa(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table,
             _put_vehicle_soa(nseg, vst, B, True)
         vehicle_state(pieces, table, y0, th, vsh)  # stages 2 and 3 share t + dt/2
         vehicle_state(pieces, table, y0, t1, vs1)  # stage 4 and the step's end share t + dt
-        _seg_soa(nseg, B, prm, general)
+        _seg_soa(nseg, B, prm, general, profile)
         if _strain_above(nseg, B, lim):
             code = BLOWUP_STRETCH
             break
-        _nodes_soa(nseg, B, prm)
+        _nodes_soa(nseg, B, prm, profile)
         _stage1(nseg, B, h2)
         # stage 2
         _put_vehicle_soa(nseg, vsh, B, False)
-        _seg_soa(nseg, B, prm, general)
-        _nodes_soa(nseg, B, prm)
+        _seg_soa(nseg, B, prm, general, profile)
+        _nodes_soa(nseg, B, prm, profile)
         _stage23(nseg, B, h2)
         # stage 3
-        _seg_soa(nseg, B, prm, general)
-        _nodes_soa(nseg, B, prm)
+        _seg_soa(nseg, B, prm, general, profile)
+        _nodes_soa(nseg, B, prm, profile)
         _stage23(nseg, B, h)
         # stage 4
         _put_vehicle_soa(nseg, vs1, B, False)
-        _seg_soa(nseg, B, prm, general)
-        _nodes_soa(nseg, B, prm)
+        _seg_soa(nseg, B, prm, general, profile)
+        _nodes_soa(nseg, B, prm, profile)
         if not _finish(nseg, B, h6):
             code = BLOWUP_NAN
             break
@@ -660,7 +696,7 @@ def _run_block_soa(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table,
         done += 1
         if (step + 1) % k_out == 0:
             if nsamp < out_r.shape[0]:
-                _seg_soa(nseg, B, prm, general)
+                _seg_soa(nseg, B, prm, general, profile)
                 for i in range(n):
                     out_r[nsamp, i, 0] = B[X_RX + i]
                     out_r[nsamp, i, 1] = B[X_RY + i]
@@ -778,9 +814,11 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
     try:
         if r.shape[0] - 1 <= MAX_SOA_SEGMENTS:
             return _run_block_soa(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table,
-                                  y0, out_r, out_v, out_ten, out_step, law_arg(prm))
+                                  y0, out_r, out_v, out_ten, out_step, law_arg(prm),
+                                  profile_arg(prm))
         return _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces,
-                                  table, y0, out_r, out_v, out_ten, out_step, law_arg(prm))
+                                  table, y0, out_r, out_v, out_ten, out_step, law_arg(prm),
+                                  profile_arg(prm))
     finally:
         if old is not None:
             set_mxcsr(old)
@@ -788,8 +826,9 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
 
 @njit(nogil=True)  # the GIL is released: a sink's writer thread runs meanwhile
 def _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
-                       out_r, out_v, out_ten, out_step, general):
-    """run_block on the (N+1, 3) arrays (_rhs; general: as law_arg gives it)."""
+                       out_r, out_v, out_ten, out_step, general, profile=None):
+    """run_block on the (N+1, 3) arrays (_rhs; general, profile: as law_arg, profile_arg
+    give them)."""
     n = r.shape[0]
     nseg = n - 1
     rs = np.empty_like(r)
@@ -818,7 +857,7 @@ def _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, ta
             _set_vehicle(pieces, table, y0, t, r, v, vst)
         vehicle_state(pieces, table, y0, th, vsh)  # stages 2 and 3 share t + dt/2
         vehicle_state(pieces, table, y0, t1, vs1)  # stage 4 and the step's end share t + dt
-        emax = _rhs(r, v, prm, acc, ten, general)
+        emax = _rhs(r, v, prm, acc, ten, general, profile)
         if emax > lim:
             code = BLOWUP_STRETCH
             break
@@ -830,7 +869,7 @@ def _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, ta
                 vs_[i, c] = v[i, c] + h2 * acc[i, c]
         # stage 2
         _put_vehicle(vsh, rs, vs_)
-        _rhs(rs, vs_, prm, acc, ten, general)
+        _rhs(rs, vs_, prm, acc, ten, general, profile)
         for i in range(nseg):
             for c in range(3):
                 kr[i, c] += 2.0 * vs_[i, c]
@@ -839,7 +878,7 @@ def _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, ta
                 vs_[i, c] = v[i, c] + h2 * acc[i, c]
         # stage 3
         _put_vehicle(vsh, rs, vs_)
-        _rhs(rs, vs_, prm, acc, ten, general)
+        _rhs(rs, vs_, prm, acc, ten, general, profile)
         for i in range(nseg):
             for c in range(3):
                 kr[i, c] += 2.0 * vs_[i, c]
@@ -848,7 +887,7 @@ def _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, ta
                 vs_[i, c] = v[i, c] + h * acc[i, c]
         # stage 4
         _put_vehicle(vs1, rs, vs_)
-        _rhs(rs, vs_, prm, acc, ten, general)
+        _rhs(rs, vs_, prm, acc, ten, general, profile)
         chk = 0.0
         for i in range(nseg):
             for c in range(3):
@@ -866,7 +905,7 @@ def _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, ta
         done += 1
         if (step + 1) % k_out == 0:
             if nsamp < out_r.shape[0]:
-                _rhs(r, v, prm, acc, ten, general)
+                _rhs(r, v, prm, acc, ten, general, profile)
                 for i in range(n):
                     for c in range(3):
                         out_r[nsamp, i, c] = r[i, c]
@@ -879,15 +918,15 @@ def _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, ta
 
 
 @njit
-def _tensions(r, v, prm, out, general):
+def _tensions(r, v, prm, out, general, profile):
     acc = np.empty_like(r)
-    return _rhs(r, v, prm, acc, out, general)
+    return _rhs(r, v, prm, acc, out, general, profile)
 
 
 def tensions(r, v, prm, out):
     """Segment tensions (N) of a state into out (N,); returns the largest strain.  (The law
     specialization is chosen here, in Python: a run compiles only the one it uses.)"""
-    return _tensions(r, v, prm, out, law_arg(prm))
+    return _tensions(r, v, prm, out, law_arg(prm), profile_arg(prm))
 
 
 @njit
@@ -900,7 +939,7 @@ def rhs_loop(r, v, prm, acc, ten, reps):
 
 
 @njit
-def soa_rhs_loop(r, v, prm, reps, general):
+def soa_rhs_loop(r, v, prm, reps, general, profile=None):
     """reps evaluations of run_block's structure-of-arrays right-hand side on the state (r, v)
     (for the benchmark's ns per node per RHS; at most MAX_SOA_SEGMENTS segments; general:
     None for simple_laws, else prm, as run_block passes it)."""
@@ -917,7 +956,7 @@ def soa_rhs_loop(r, v, prm, reps, general):
         B[Y_VZ + i] = v[i, 2]
     s = 0.0
     for _ in range(reps):
-        _seg_soa(nseg, B, prm, general)
-        _nodes_soa(nseg, B, prm)
+        _seg_soa(nseg, B, prm, general, profile)
+        _nodes_soa(nseg, B, prm, profile)
         s += B[A_X]
     return s

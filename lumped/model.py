@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from towline.steady import forces as F
+from towline.steady.current import Current
 from towline.steady.model import System
 from towline.errors import InputError
 from towline.units import parse
@@ -74,8 +75,9 @@ class LumpedOptions:
 
     n_segments: N (>= 1).  EA: N (None: the cable's, or E_DEFAULT * A if inextensible).
     damping_ratio: internal axial damping as a ratio of critical on the highest axial mode.
-    current: (3,) m/s uniform current (inertial); None = from tow.current (against the
-      vehicle's initial course) or still fluid.
+    current: (3,) m/s uniform current (inertial); None = from the system's [current]
+      (uniform or a profile, steady/current.py), tow.current (against the vehicle's initial
+      course) or still fluid.
     dt: s (None: automatic, see module doc); dt_safety: factor on the stability limit.
     output_interval: s between samples (rounded to a whole number of steps).
     tol: convergence tolerance (fraction of the cable length).
@@ -217,6 +219,7 @@ class Discretization:
     current: tuple[float, float, float]
     layout: Layout | None = None
     section_EA: tuple[float, ...] = ()  # N, per section from the body up
+    profile: Current | None = None  # a current varying with depth (then current: its surface value)
 
     def model_options(self) -> dict[str, Any]:
         return {"segments": self.n_segments, "EA": self.EA,
@@ -224,6 +227,7 @@ class Discretization:
                 else "cable", "internal_damping_Ns": self.c_int,
                 "added_mass": "morison (normal to segment, per unstretched length)",
                 "drag_on": "stretched length", "current": list(self.current),
+                "current_profile": self.profile.to_dict() if self.profile is not None else None,
                 "omega_axial_max": self.omega_axial}
 
 
@@ -343,8 +347,16 @@ def discretize(system: System, opts: LumpedOptions, *, max_speed: float | None =
     c_int = opts.damping_ratio * L0s * np.sqrt(ea * m)
     omegas = 2.0 * np.sqrt(ea / (m * L0s * L0s))
     omega = float(omegas.max())
+    prof = system.current
     if opts.current is not None:
+        if prof is not None:
+            raise InputError("lumped.current", list(opts.current),
+                             "no lumped.current with a [current] section (one current)")
         cur = tuple(float(x) for x in opts.current)
+    elif prof is not None:  # inertial x = the initial course, z = its starboard
+        cur = (prof.along[0], 0.0, prof.across[0])
+        if prof.uniform:
+            prof = None  # uniform: the header's current, today's path exactly
     else:
         cur = (-float(tow.current), 0.0, 0.0)  # against the initial course (+x)
 
@@ -360,10 +372,10 @@ def discretize(system: System, opts: LumpedOptions, *, max_speed: float | None =
                  cdlaw=per_seg(lambda c, k: c.cd_law), cd=per_seg(lambda c, k: c.cd_normal),
                  ctlaw=per_seg(lambda c, k: c.ct_law), ct=per_seg(lambda c, k: c.ct),
                  ks=per_seg(lambda c, k: c.ks), lay=per_seg(lambda c, k: c.lay_sign),
-                 bodies=bodies)
+                 bodies=bodies, profile_table=prof.table() if prof is not None else None)
     # --- time-step limits (s)
     limits = {"axial": RK4_RADIUS / omega}
-    u = max_speed if max_speed is not None else 3.0 * (tow.speed + abs(tow.current)) + 1e-9
+    u = max_speed if max_speed is not None else 3.0 * (tow.speed + system.current_speed) + 1e-9
     tmax = max_tension if max_tension is not None else \
         3.0 * (sum(abs(b[2]) for b in bodies)
                + math.fsum(abs(c.wet_weight(fl)) * c.length for c in secs)) + 1e-9
@@ -384,7 +396,7 @@ def discretize(system: System, opts: LumpedOptions, *, max_speed: float | None =
                           EA_default=ea_default, c_int=float(c_int[0]), m=float(m[0]),
                           w=float(w[0]), m_a=float(m_a[0]), omega_axial=omega,
                           dt_limits=limits, dt=dt, current=cur, layout=lay,
-                          section_EA=tuple(e[0] for e in eas))
+                          section_EA=tuple(e[0] for e in eas), profile=prof)
 
 
 def hanging_tensions(prm: np.ndarray) -> np.ndarray:

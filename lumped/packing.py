@@ -19,6 +19,7 @@ I_SIMPLE       -        1.0: every segment has constant-coefficient laws (consta
                         C_D, quadratic tangential drag, no side force), else 0.0
 I_NBODY        -        nb, the number of point bodies
 I_LREF         m        mean unstretched segment length (scale of finite differences)
+I_NCUR         -        k, rows of the current's profile (0: the uniform I_CURX..Z)
 =============  =======  =========================================================
 
 Per segment, field-major: field ``f`` of segment ``j`` is ``prm[seg(n, f) + j]``
@@ -71,6 +72,12 @@ B_CDA      m^2      C_D times reference area (constant law)
 B_DREF     m        reference diameter (sphere law, Re)
 B_CLA      m^2      lift coefficient times area (lift downward, a depressor's)
 =========  =======  ===============================================================
+
+The current's profile, if k = prm[I_NCUR] > 0, at ``prm[cur_table(n, nb) + f k + i]``
+(``cur_table(n, nb) = body(n, nb)``, after the point bodies), as steady/current.py packs it:
+f = 0 depth of row i (m below the surface y = 0), f = 1 the inertial x component (m/s), f = 2
+the inertial z component (m/s) (the current is horizontal).  The kernels take it at each
+segment's midpoint depth and at each point body's depth (lumped/kernel.py).
 """
 
 from __future__ import annotations
@@ -81,8 +88,8 @@ from towline.jit import njit
 from towline.steady import forces as F
 
 (I_NSEG, I_RHO, I_MU, I_CURX, I_CURY, I_CURZ, I_STRETCH, I_SIMPLE, I_NBODY,
- I_LREF) = range(10)
-N_HDR = 10
+ I_LREF, I_NCUR) = range(11)
+N_HDR = 11
 (G_L0, G_IL0, G_EA, G_CL, G_HW, G_HMA, G_KN, G_KT, G_D, G_CDLAW, G_CD, G_CTLAW, G_CT, G_KS,
  G_LAY) = range(15)
 N_SEG_FIELDS = 15
@@ -110,6 +117,12 @@ def body(n, k):
     return N_HDR + (N_SEG_FIELDS + N_NODE_FIELDS) * n + N_BODY_FIELDS * k
 
 
+@njit(inline="always")
+def cur_table(n, nb):
+    """Offset of the current's profile table in prm for n segments and nb point bodies."""
+    return body(n, nb)
+
+
 def seg_slice(prm, f):
     """prm's per-segment field f as a view (Python side)."""
     n = int(prm[I_NSEG])
@@ -130,11 +143,13 @@ def is_simple(cdlaw, ctlaw, ks, lay, rho, mu) -> bool:
 
 
 def pack(*, rho, mu, current, stretch_limit, L0, EA, c_int, m, w, m_a, d, cdlaw, cd, ctlaw, ct,
-         ks, lay, bodies) -> np.ndarray:
+         ks, lay, bodies, profile_table=None) -> np.ndarray:
     """The prm vector (layout in the module docstring) from per-segment arrays (N,) in SI:
     L0 (m), EA (N), c_int (N s), m (kg/m), w (N/m), m_a (kg/m), d (m), law codes and
     coefficients; bodies: [(node, virtual mass kg, wet weight N, law, CdA m^2, d_ref m,
-    ClA m^2), ...] with the end body first (node 0)."""
+    ClA m^2), ...] with the end body first (node 0); profile_table: the current's profile
+    (steady/current.py Current.table in the inertial frame: depths, x, z), or None for the
+    uniform current."""
     arrs = [np.asarray(a, dtype=float) for a in (L0, EA, c_int, m, w, m_a, d, cdlaw, cd,
                                                   ctlaw, ct, ks, lay)]
     L0, EA, c_int, m, w, m_a, d, cdlaw, cd, ctlaw, ct, ks, lay = arrs
@@ -142,7 +157,11 @@ def pack(*, rho, mu, current, stretch_limit, L0, EA, c_int, m, w, m_a, d, cdlaw,
     if not bodies or int(bodies[0][0]) != 0:
         raise ValueError("the end body (node 0) comes first")
     nb = len(bodies)
-    prm = np.zeros(N_HDR + (N_SEG_FIELDS + N_NODE_FIELDS) * n + N_BODY_FIELDS * nb)
+    tab = np.zeros(0) if profile_table is None else np.asarray(profile_table, dtype=float)
+    prm = np.zeros(N_HDR + (N_SEG_FIELDS + N_NODE_FIELDS) * n + N_BODY_FIELDS * nb
+                   + tab.shape[0])
+    prm[cur_table(n, nb):] = tab
+    prm[I_NCUR] = tab.shape[0] // 3
     prm[I_NSEG] = n
     prm[I_RHO] = rho
     prm[I_MU] = mu

@@ -293,7 +293,7 @@ class Simulation:
                 k0 = (1.0 if tow.turn == "port" else -1.0) / tow.turn_radius
             u0 = tow.speed if speed0 is None else float(speed0)
             self.path = Path(legs=legs, speed0=u0, curvature0=k0)
-        umax = self.path.max_speed + abs(tow.current)
+        umax = self.path.max_speed + system.current_speed
         self.disc = discretize(system, self.options, max_speed=3.0 * umax + 1e-9)
         o = self.options
         self.stepper = steppers.get(o.stepper)
@@ -428,13 +428,14 @@ class Simulation:
         u, k = self._leg_motion(i)
         cur = np.asarray(self.disc.current, dtype=float)
         heading = 0.0
-        if k == 0.0 and np.any(cur != 0.0):
+        if k == 0.0 and (np.any(cur != 0.0) or self.disc.profile is not None):
             t_ss = self._steady_start(i)
             if not math.isfinite(t_ss) or (i > 0 and not math.isfinite(
                     self.path.leg_starts[i])):
                 return None
             heading = float(self.path.state(t_ss)[9])
-        ref = leg_reference(self.system, self.options, u, k, cur, heading)
+        ref = leg_reference(self.system, self.options, u, k, cur, heading,
+                            profile=self.disc.profile)
         self._refs[i] = ref
         return ref
 

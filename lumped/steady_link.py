@@ -15,10 +15,18 @@ from . import frames
 from .path import Path
 
 
+_KEEP = object()
+
+
 def reference_system(system: System, EA, *, speed: float, curvature: float,
-                     current: float = 0.0) -> System:
+                     current: float = 0.0, flow=_KEEP) -> System:
     """The system with cable EA set (N: one value, or one per section from the body up) and
-    the tow replaced by the given motion (curvature 1/m, > 0 port; 0 straight)."""
+    the tow replaced by the given motion (curvature 1/m, > 0 port; 0 straight).  flow: the
+    [current] of a straight tow (steady/current.py Current, in the course's frame; default the
+    system's own); in a turn there is none (the steady solver takes no current there)."""
+    fl = system.current if flow is _KEEP else flow
+    if curvature != 0.0:
+        fl = None
     if curvature == 0.0:
         tow = Tow(speed=speed, current=current)
     else:
@@ -26,7 +34,8 @@ def reference_system(system: System, EA, *, speed: float, curvature: float,
                   turn="port" if curvature > 0 else "starboard")
     eas = [float(x) for x in EA] if np.ndim(EA) else [float(EA)] * max(1, len(system.sections))
     sections = tuple(replace(c, EA=e) for c, e in zip(system.sections, eas))
-    return replace(system, cable=replace(system.cable, EA=eas[0]), tow=tow, sections=sections)
+    return replace(system, cable=replace(system.cable, EA=eas[0]), tow=tow, sections=sections,
+                   current=fl)
 
 
 def steady_solution(system: System, EA: float, *, speed: float, curvature: float,

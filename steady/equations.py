@@ -23,8 +23,24 @@ Straight tow (MODE_STRAIGHT, W -> 0, W R -> U): the same equations without the c
 y[4] the along-track distance x (m, body to vehicle):  dz/ds = (1+e) cos(psi) sin(phi),
 dx/ds = (1+e) cos(phi).
 
+Straight tow in a current with a profile or a cross component (MODE_FLOW): the relative
+velocity of the cable through the water, V = U e_theta - c(depth) (U the vehicle speed, c the
+current at the point's depth, steady/current.py: e_theta = x forward, e_R = z starboard),
+changes with depth and need not lie along e_theta, so the cable becomes three-dimensional.  The
+vector equation (14) is unchanged; only its fluid force is taken on the general V:
+V_t = V.tau, V.n and V.b from (5a)-(5c), V_n = |V - V_t tau| = hypot(V.n, V.b) (19)-(21), and the
+force f_t tau - f_n (V_perp / V_n) + f_s (V x tau) / V_n projected on n and b (tau x n = b):
+
+    F_n = (-f_n V.n + f_s V.b) / V_n,    F_b = (-f_n V.b - f_s V.n) / V_n
+
+take the places of f_n in (17)/(31) and of f_s in (18)/(32); with V = U e_theta (V.n = -V_n,
+V.b = 0) they are f_n and f_s again.  The depth of a point is D - Y(s), D = Y(l) the body's depth
+below the vehicle (the tow point at the surface), found by shooting on D (steady/solver.py).
+The body end (45)-(47) and an in-line body's jump take their drag along the V at their depth.
+
 Everything is SI: T in N, angles in rad, lengths in m.  The parameter vector ``p`` is built by
-:func:`pack` (indices P_*).
+:func:`pack` (indices P_*; in MODE_FLOW the current's table follows at p[N_P:], packed as
+steady/current.py says).
 """
 
 from __future__ import annotations
@@ -37,6 +53,7 @@ import numpy as np
 from towline.jit import njit
 
 from . import forces as F
+from .current import flow_at
 
 # ---- parameter vector layout (all float64, SI)
 P_M = 0  # mass per unstretched length m (kg/m)
@@ -55,13 +72,16 @@ P_LAY = 12  # side-force sign along +b (+-1, 0 for a circular cable)
 P_INV_EA = 13  # 1/EA (1/N); 0 = inextensible
 P_ADDED = 14  # ADDED_PAPER or ADDED_MORISON
 P_MODE = 15  # MODE_TURN or MODE_STRAIGHT
-P_U = 16  # relative flow speed in straight tow (m/s)
-N_P = 17
+P_U = 16  # relative flow speed in straight tow (m/s); MODE_FLOW: the vehicle's speed (m/s)
+P_DB = 17  # MODE_FLOW: the body's depth below the tow point D (m), shot for
+P_NCUR = 18  # MODE_FLOW: rows k of the current's table at p[N_P:] (steady/current.py)
+N_P = 19
 
 ADDED_PAPER = 0.0
 ADDED_MORISON = 1.0
 MODE_TURN = 0.0
 MODE_STRAIGHT = 1.0
+MODE_FLOW = 2.0  # straight tow, current varying with depth or across the course
 
 # ---- integration status codes
 OK = 0
@@ -81,15 +101,27 @@ SIN_PHI_MIN = 1e-9
 
 
 def pack(*, m, w, ma, omega, d, rho, mu, cd_law, cd, ct_law, ct, ks, lay, inv_ea, added,
-         mode, u) -> np.ndarray:
-    """The parameter vector p (SI floats) of :func:`rhs`."""
-    p = np.zeros(N_P)
+         mode, u, flow=None, depth_body=0.0) -> np.ndarray:
+    """The parameter vector p (SI floats) of :func:`rhs`; flow: the current's packed table
+    (steady/current.py Current.table, MODE_FLOW), depth_body: D (m)."""
+    tab = np.zeros(0) if flow is None else np.asarray(flow, dtype=float)
+    p = np.zeros(N_P + tab.shape[0])
+    p[N_P:] = tab
+    p[P_DB], p[P_NCUR] = depth_body, tab.shape[0] // 3
     p[P_M], p[P_W], p[P_MA], p[P_OMEGA] = m, w, ma, omega
     p[P_D], p[P_RHO], p[P_MU] = d, rho, mu
     p[P_CDLAW], p[P_CD], p[P_CTLAW], p[P_CT] = cd_law, cd, ct_law, ct
     p[P_KS], p[P_LAY], p[P_INV_EA], p[P_ADDED] = ks, lay, inv_ea, added
     p[P_MODE], p[P_U] = mode, u
     return p
+
+
+@njit(inline="always")
+def flow_velocity(p, Y):
+    """(V_x, V_z) (m/s): the velocity of a cable point at height Y (m above the body) through
+    the water in MODE_FLOW, V = U e_theta - c at the depth D - Y (module doc)."""
+    along, across = flow_at(p, N_P, int(p[P_NCUR]), p[P_DB] - Y)
+    return p[P_U] - along, -across
 
 
 @njit
@@ -114,7 +146,7 @@ def rhs(s, y, p, dy):
     rho = p[P_RHO]
     mu = p[P_MU]
     stretch = 1.0 + T * p[P_INV_EA]  # 1 + eps, eps = T/EA
-    straight = p[P_MODE] == MODE_STRAIGHT
+    straight = p[P_MODE] != MODE_TURN
     if straight:
         V = p[P_U]
         om2R = 0.0
@@ -124,11 +156,26 @@ def rhs(s, y, p, dy):
         V = om * R
         om2R = om * om * R
         curv = 1.0 / R
-    vn = abs(V * sphi)
-    vt = V * cphi
-    fn = F.normal_drag(vn, d, rho, mu, p[P_CDLAW], p[P_CD])
-    ft = F.tangential_drag(vt, vn, d, rho, mu, p[P_CTLAW], p[P_CT])
-    fs = F.side_force(vn, vt, d, rho, mu, p[P_KS], p[P_LAY])
+    if p[P_MODE] == MODE_FLOW:  # V = U e_theta - c(D - Y): the module doc's F_n, F_b
+        vx, vz = flow_velocity(p, y[5])
+        vdn = vz * cpsi * cphi - vx * sphi  # V.n, (5b)
+        vdb = vz * spsi  # V.b, (5c)
+        vt = vx * cphi + vz * cpsi * sphi  # V.tau, (5a)
+        vn = math.sqrt(vdn * vdn + vdb * vdb)
+        ft = F.tangential_drag(vt, vn, d, rho, mu, p[P_CTLAW], p[P_CT])
+        fn = 0.0
+        fs = 0.0
+        if vn > 0.0:
+            f_n = F.normal_drag(vn, d, rho, mu, p[P_CDLAW], p[P_CD])
+            f_s = F.side_force(vn, vt, d, rho, mu, p[P_KS], p[P_LAY])
+            fn = (-f_n * vdn + f_s * vdb) / vn  # F_n in place of f_n in (31)
+            fs = (-f_n * vdb - f_s * vdn) / vn  # F_b in place of f_s in (32)
+    else:
+        vn = abs(V * sphi)
+        vt = V * cphi
+        fn = F.normal_drag(vn, d, rho, mu, p[P_CDLAW], p[P_CD])
+        ft = F.tangential_drag(vt, vn, d, rho, mu, p[P_CTLAW], p[P_CT])
+        fs = F.side_force(vn, vt, d, rho, mu, p[P_KS], p[P_LAY])
     ma = p[P_MA]
     if p[P_ADDED] == ADDED_MORISON:  # f_a = m_a W^2 R (b sin(psi) + n cos(psi) cos(phi))
         fa_n = ma * om2R * cpsi * cphi
@@ -222,7 +269,7 @@ def integrate(y0, p, s_out, rtol, atol, max_steps):
     for k in range(n_out):
         for i in range(6):
             out[k, i] = np.nan
-    straight = p[P_MODE] == MODE_STRAIGHT
+    straight = p[P_MODE] != MODE_TURN
     y = np.empty(6)
     for i in range(6):
         y[i] = y0[i]
@@ -352,6 +399,17 @@ def body_end(r0, bp, p):
     (46), T0 = sqrt(w_eff^2 + (M_B R0 W^2)^2 + D^2)  (47).  r0 in m (straight tow: ignored,
     the lateral offset starts at 0)."""
     y = np.zeros(6)
+    if p[P_MODE] == MODE_FLOW:  # drag along V at the body's depth D: T0 tau0 = J w_eff + D V/|V|
+        vx, vz = flow_velocity(p, 0.0)
+        v = math.sqrt(vx * vx + vz * vz)
+        drag = F.body_drag(v, bp[B_RHO], bp[B_MU], bp[B_LAW], bp[B_CDA], bp[B_DREF])
+        w_eff = bp[B_WB] + 0.5 * bp[B_RHO] * bp[B_CLA] * v * v
+        dx = drag * vx / v if v > 0.0 else 0.0
+        dz = drag * vz / v if v > 0.0 else 0.0
+        y[2] = math.atan2(w_eff, dz)
+        y[1] = math.atan2(math.sqrt(w_eff * w_eff + dz * dz), dx)
+        y[0] = math.sqrt(w_eff * w_eff + dz * dz + dx * dx)
+        return y
     if p[P_MODE] == MODE_STRAIGHT:
         v = p[P_U]
         cen = 0.0
@@ -386,17 +444,27 @@ def inline_jump(y, jb, p):
     tau = e_R cos(psi) sin(phi) + e_theta cos(phi) + J sin(psi) sin(phi) (5a)-(5c) and
     w_eff = w_B + downward lift, D the body's drag at its own speed W R (straight tow: U),
     M_B its virtual mass (kg).  Returns False if the tension above is not positive."""
-    if p[P_MODE] == MODE_STRAIGHT:
+    dr = 0.0  # e_R part of the drag (MODE_FLOW: along V at the body's depth)
+    if p[P_MODE] == MODE_FLOW:
+        vx, vz = flow_velocity(p, y[5])
+        v = math.sqrt(vx * vx + vz * vz)
+        cen = 0.0
+    elif p[P_MODE] == MODE_STRAIGHT:
         v = p[P_U]
         cen = 0.0
     else:
         v = p[P_OMEGA] * y[3]
         cen = jb[B_MB] * y[3] * p[P_OMEGA] ** 2
     drag = F.body_drag(v, jb[B_RHO], jb[B_MU], int(jb[B_LAW]), jb[B_CDA], jb[B_DREF])
+    if p[P_MODE] == MODE_FLOW and v > 0.0:
+        dr = drag * vz / v
+        drag = drag * vx / v
     w_eff = jb[B_WB] + F.body_lift(v, jb[B_RHO], jb[B_CLA])
     T = y[0]
     sphi = math.sin(y[1])
     vr = T * sphi * math.cos(y[2]) - cen
+    if p[P_MODE] == MODE_FLOW:
+        vr += dr
     vth = T * math.cos(y[1]) + drag
     vy = T * sphi * math.sin(y[2]) + w_eff
     y[0] = math.sqrt(vr * vr + vth * vth + vy * vy)

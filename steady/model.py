@@ -15,6 +15,7 @@ from typing import Any
 from towline.errors import InputError
 
 from . import forces as F
+from .current import Current
 
 G_STANDARD = 9.80665  # m/s^2, standard gravity (exact by definition)
 
@@ -475,7 +476,9 @@ class System:
     sections: the cable's sections from the body up (Cable each, with its own length), or
     () for one uniform cable; their lengths add up to cable.length (cable then describes the
     whole line's length, and the body-end section's other fields).  inline: point bodies on
-    the line (InlineBody), at distinct positions strictly inside it."""
+    the line (InlineBody), at distinct positions strictly inside it.  current: the [current]
+    section (steady/current.py Current: uniform or a profile against depth), or None (then
+    tow.current, uniform against the course, as before; not both)."""
 
     fluid: Fluid
     cable: Cable
@@ -484,8 +487,16 @@ class System:
     name: str = ""
     sections: tuple = ()
     inline: tuple = ()
+    current: Current | None = None
 
     def __post_init__(self):
+        if self.current is not None:
+            if not isinstance(self.current, Current):
+                raise InputError("current", self.current, "a Current (steady/current.py)")
+            if self.tow.current != 0.0:
+                raise InputError("tow.current", self.tow.current,
+                                 "0 when a [current] section is given (one current: give it "
+                                 "in [current] or as tow.current, not both)")
         total = self.cable.length
         if self.sections:
             ssum = math.fsum(c.length for c in self.sections)
@@ -506,6 +517,11 @@ class System:
             ats.append(ib.at)
 
     @property
+    def current_speed(self) -> float:
+        """The largest speed of the current (m/s): |tow.current| or the [current]'s."""
+        return self.current.max_speed if self.current is not None else abs(self.tow.current)
+
+    @property
     def uniform(self) -> bool:
         """One uniform cable and no in-line body (the steady solver's line so far)."""
         return len(self.sections) <= 1 and not self.inline
@@ -521,6 +537,8 @@ class System:
             d["sections"] = [to_dict(c) for c in self.sections]
         if self.inline:
             d["inline"] = [{"at": ib.at, "body": to_dict(ib.body)} for ib in self.inline]
+        if self.current is not None:
+            d["current"] = self.current.to_dict()
         return d
 
     @classmethod
@@ -534,8 +552,9 @@ class System:
                    name=d.get("name", ""),
                    sections=tuple(Cable(**fix(c)) for c in d.get("sections", ())),
                    inline=tuple(InlineBody(at=float(ib["at"]), body=Body(**fix(ib["body"])))
-                                for ib in d.get("inline", ())))
+                                for ib in d.get("inline", ())),
+                   current=Current(**d["current"]) if d.get("current") else None)
 
 
-__all__ = ["Fluid", "Cable", "Body", "Tow", "System", "InlineBody", "sphere", "fresh_water",
+__all__ = ["Current", "Fluid", "Cable", "Body", "Tow", "System", "InlineBody", "sphere", "fresh_water",
            "sea_water", "air", "vacuum", "lay_sign", "to_dict", "G_STANDARD", "field"]

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -134,9 +134,22 @@ def setup(system: System, options: SolveOptions) -> _Setup:
         raise InputError("tow.current", tw.current,
                          "0 for the steady solver in a turn (a current during a turn has no "
                          "steady state; towline simulate runs it in the time domain)")
+    cur = system.current
+    if not straight and cur is not None and (not cur.uniform or cur.along[0] != 0.0
+                                             or cur.across[0] != 0.0):
+        raise InputError("current", cur.to_dict(),
+                         "no current for the steady solver in a turn (a current during a turn "
+                         "has no steady state; towline simulate runs it in the time domain)")
     mirror = (not straight) and tw.turn == "starboard"
     om = abs(tw.omega)
     u = tw.relative_speed if straight else 0.0
+    flow = None  # MODE_FLOW: the current's table (equations module doc)
+    if straight and cur is not None:
+        if cur.uniform and cur.along_course:
+            u = tw.speed - cur.along[0]  # today's uniform current along the course, exactly
+        else:
+            u, flow = tw.speed, cur.table()
+    mode = E.MODE_TURN if not straight else (E.MODE_STRAIGHT if flow is None else E.MODE_FLOW)
 
     def params(c):
         return E.pack(m=c.mass(fl), w=c.wet_weight(fl), ma=c.added_mass(fl), omega=om,
@@ -145,8 +158,7 @@ def setup(system: System, options: SolveOptions) -> _Setup:
                       lay=c.lay_sign * (-1.0 if mirror else 1.0),
                       inv_ea=(1.0 / c.EA) if elastic else 0.0,
                       added=E.ADDED_MORISON if options.added_mass == "morison"
-                      else E.ADDED_PAPER, mode=E.MODE_STRAIGHT if straight else E.MODE_TURN,
-                      u=u)
+                      else E.ADDED_PAPER, mode=mode, u=u, flow=flow)
 
     p = params(secs[0])
     bp = body_params(bd, fl)
@@ -595,6 +607,52 @@ def _find_roots(st: _Setup, options: SolveOptions, counter: list[int]):
     return merged, Scan(R0=r0s, residual=res, status=stat, s_stop=sstop), (lo, hi)
 
 
+# ----------------------------------------------------------------------------- depth shooting
+def at_body_depth(st: _Setup, depth: float) -> _Setup:
+    """The setup with the body's depth D (m) below the tow point in every parameter vector
+    (MODE_FLOW: the current at a point is taken at the depth D - Y)."""
+    p = st.p.copy()
+    p[E.P_DB] = depth
+    line = st.line
+    if line is not None:
+        ps = line[0].copy()
+        ps[:, E.P_DB] = depth
+        line = (ps, line[1], line[2])
+    return replace(st, p=p, line=line)
+
+
+def _shoot_depth(st: _Setup, options: SolveOptions, counter: list[int],
+                 max_iter: int = 60) -> tuple[_Setup | None, str]:
+    """MODE_FLOW: the body depth D with Y(l; D) = D (the vehicle at the surface), by secant
+    iteration from D = 0 on g(D) = Y(l; D) - D (a fixed-point step first); (setup at D, a
+    note for the message), or (None, reason) if an integration fails."""
+    so = np.array([st.length])
+    tol = 1e-12 * st.length
+
+    def g(depth):
+        s2 = at_body_depth(st, depth)
+        y0 = E.body_end(0.0, s2.bp, s2.p)
+        out, nd, status, nfev, _ = E.integrate_line(y0, s2.p, so, options.rtol,
+                                                    st.atol * options.rtol, options.max_steps,
+                                                    s2.line)
+        counter[0] += nfev
+        counter[1] += 1
+        return out[0, 5] - depth if status == E.OK else math.nan
+
+    d0, g0 = 0.0, g(0.0)
+    if not math.isfinite(g0):
+        return None, ""
+    d1 = d0 + g0
+    for it in range(max_iter):
+        g1 = g(d1)
+        if not math.isfinite(g1):
+            return None, ""
+        if abs(g1) <= tol or g1 == g0:
+            break
+        d0, g0, d1 = d1, g1, d1 - g1 * (d1 - d0) / (g1 - g0)
+    return at_body_depth(st, d1), f" (current profile: body depth shot to {abs(g1):.1e} m)"
+
+
 # ----------------------------------------------------------------------------- entry point
 def solve(system: System, options: SolveOptions | None = None) -> SteadyResult:
     """Every steady solution of the system (turn: all roots of the shooting residual in the
@@ -605,11 +663,14 @@ def solve(system: System, options: SolveOptions | None = None) -> SteadyResult:
     st = setup(system, options)
     counter = [0, 0]
     if st.straight:
-        sol = _solution(st, 0.0, options, False)
+        msg = ""
+        if st.p[E.P_MODE] == E.MODE_FLOW:
+            st, msg = _shoot_depth(st, options, counter)
+        sol = _solution(st, 0.0, options, False) if st is not None else None
         counter[0] += sol.nfev if sol else 0
         counter[1] += 1
         sols = [sol] if sol is not None else []
-        msg = ("straight tow: one solution" if sols else
+        msg = ("straight tow: one solution" + msg if sols else
                "straight tow: the integration met a singular point (no solution)")
         return SteadyResult(system=system, options=options, mode="straight", omega=0.0,
                             solutions=sols, r0_bounds=None, scan=None, message=msg,

@@ -3,7 +3,8 @@
 The check works in Cartesian coordinates of the rotating frame (I, J, K; J up) on a shape given
 only as positions P(s) and tensions T(s) on a fine grid of unstretched s.  It differentiates
 them with 4th-order central differences (an independent route from the integrator), builds
-tau = P'/|P'|, the relative velocity V = Omega J x P (or U forward in straight tow), the
+tau = P'/|P'|, the relative velocity V = Omega J x P (or U forward in straight tow, less the
+[current] at the point's depth if the system has one), the
 acceleration a = Omega J x V, the frame b = V x tau/|V x tau|, n = b x tau, evaluates the force
 laws of steady.forces on V_n = |V x tau|, V_t = V.tau, and returns the residual of
 
@@ -56,7 +57,11 @@ def eq14_residual(system, sol, n: int = 4001, added_mass: str = "paper", elastic
     stretch_err = stretch - (1 + eps)
     J = np.array([0.0, 1.0, 0.0])
     om = tw.omega
-    if straight:
+    if straight and system.current is not None:  # V = U e_x - c(depth), depth = -y
+        along, across = system.current.at(-P[:, 1])
+        V = np.column_stack([tw.speed - along, np.zeros(n), -across])
+        a = np.zeros_like(V)
+    elif straight:
         V = np.tile([tw.relative_speed, 0.0, 0.0], (n, 1))
         a = np.zeros_like(V)
     else:

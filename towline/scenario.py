@@ -54,7 +54,7 @@ SCHEMA: dict[str, dict[str, str]] = {
     "tow": {"speed": "speed", "turn_radius": "length", "turn": "str", "current": "speed"},
 }
 PASS_THROUGH = ("steady", "lumped", "path", "output", "study")
-TOP_LEVEL = ("preset", "name", "description", "inline")
+TOP_LEVEL = ("preset", "name", "description", "inline", "current")
 #: a section's own mass fields: giving one of them replaces all of [cable]'s
 _MASS_FIELDS = ("mass_per_length", "weight_per_length", "wet_weight_per_length")
 FLUID_PRESETS = ("fresh_water", "sea_water", "air", "vacuum", "custom")
@@ -190,7 +190,8 @@ def build_system(raw: dict[str, Any]) -> Scenario:
     tow = M.Tow(**conv["tow"])
     inline = _inline(merged.get("inline"), fluid)
     system = M.System(fluid=fluid, cable=cable, body=body, tow=tow,
-                      name=str(merged.get("name", "")), sections=sections, inline=inline)
+                      name=str(merged.get("name", "")), sections=sections, inline=inline,
+                      current=current_from_section(merged.get("current")))
     sections = {k: merged.get(k, {}) for k in PASS_THROUGH}
     for k, v in sections.items():
         if not isinstance(v, dict):
@@ -249,6 +250,100 @@ def _inline(raw: Any, fluid: M.Fluid) -> tuple:
         body = _renamed("body.", name + ".", lambda: _body(conv, fluid))
         out.append(_renamed("inline.", name + ".", lambda: M.InlineBody(at=at, body=body)))
     return tuple(out)
+
+
+#: [current] fields: a uniform current (speed and direction, or along and across) or a profile
+CURRENT_FIELDS = ("speed", "direction", "along", "across", "profile", "columns")
+#: the columns a profile row may have (the default order: depth, speed, direction)
+CURRENT_COLUMNS = (("depth", "speed", "direction"), ("depth", "along", "across"))
+_COLUMN_KIND = {"depth": "length", "speed": "speed", "direction": "angle", "along": "speed",
+                "across": "speed"}
+
+
+def _toward(speed: float, direction: float) -> tuple[float, float]:
+    """(along, across) (m/s) of a current of speed (m/s) flowing toward direction (rad,
+    clockwise seen from above from the initial course).  A multiple of 90 deg, as
+    towline.units gives it (k 90deg), is exact: 180deg is along = -speed, across = 0."""
+    k = round(direction / (math.pi / 2))
+    if direction == parse(f"{90 * k}deg", "angle", "current.direction"):
+        c, s = ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0))[k % 4]
+    else:
+        c, s = math.cos(direction), math.sin(direction)
+    return speed * c, speed * s
+
+
+def current_from_section(raw: Any) -> M.Current | None:
+    """The [current] section as a steady.current.Current (None if absent): a uniform current
+    (speed and direction, or along and across) or a profile (rows [depth, speed, direction]
+    or, with columns = ["depth", "along", "across"], components).  Values may carry units
+    (depth: length; speed, along, across: speed; direction: angle, a bare number in rad)."""
+    if raw is None:
+        return None
+    if not isinstance(raw, dict):
+        raise InputError("current", raw, "a table of fields")
+    for key, val in raw.items():
+        if key not in CURRENT_FIELDS:
+            raise InputError(f"current.{key}", val,
+                             "a known field of [current]: " + ", ".join(CURRENT_FIELDS))
+    if "profile" not in raw:
+        if "columns" in raw:
+            raise InputError("current.columns", raw["columns"], "a profile to go with it")
+        polar = [k for k in ("speed", "direction") if k in raw]
+        comps = [k for k in ("along", "across") if k in raw]
+        if polar and comps:
+            raise InputError(f"current.{comps[0]}", raw[comps[0]],
+                             "either speed and direction or along and across, not both")
+        if polar:
+            if len(polar) < 2:
+                miss = "direction" if "speed" in raw else "speed"
+                raise InputError(f"current.{miss}", None, "speed and direction together")
+            sp = parse(raw["speed"], "speed", "current.speed")
+            if not math.isfinite(sp) or sp < 0:
+                raise InputError("current.speed", raw["speed"], "a finite speed >= 0")
+            al, ac = _toward(sp, _finite_angle(raw["direction"], "current.direction"))
+        else:
+            al = parse(raw.get("along", 0.0), "speed", "current.along")
+            ac = parse(raw.get("across", 0.0), "speed", "current.across")
+        return M.Current(depth=(0.0,), along=(al,), across=(ac,))
+    other = [k for k in raw if k not in ("profile", "columns")]
+    if other:
+        raise InputError(f"current.{other[0]}", raw[other[0]],
+                         "no uniform field with a profile (give every depth in the profile)")
+    cols = tuple(raw.get("columns", CURRENT_COLUMNS[0]))
+    if cols not in CURRENT_COLUMNS:
+        raise InputError("current.columns", raw.get("columns"),
+                         " or ".join(str(list(c)) for c in CURRENT_COLUMNS))
+    rows = raw["profile"]
+    if not isinstance(rows, list) or not rows:
+        raise InputError("current.profile", rows, "a list of rows [" + ", ".join(cols) + "]")
+    depth, along, across = [], [], []
+    for i, row in enumerate(rows):
+        name = f"current.profile[{i}]"
+        if not isinstance(row, list) or len(row) != len(cols):
+            raise InputError(name, row, f"a row of {len(cols)} values [" + ", ".join(cols) + "]")
+        vals = {}
+        for c, v in zip(cols, row):
+            x = parse(v, _COLUMN_KIND[c], f"{name}.{c}")
+            if not math.isfinite(x):
+                raise InputError(f"{name}.{c}", v, "a finite number")
+            vals[c] = x
+        if "speed" in vals:
+            if vals["speed"] < 0:
+                raise InputError(f"{name}.speed", row[1], "a speed >= 0")
+            a, b = _toward(vals["speed"], vals["direction"])
+        else:
+            a, b = vals["along"], vals["across"]
+        depth.append(vals["depth"])
+        along.append(a)
+        across.append(b)
+    return M.Current(depth=tuple(depth), along=tuple(along), across=tuple(across))
+
+
+def _finite_angle(v: Any, name: str) -> float:
+    x = parse(v, "angle", name)
+    if not math.isfinite(x):
+        raise InputError(name, v, "a finite angle (deg or rad)")
+    return x
 
 
 def merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
