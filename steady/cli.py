@@ -136,6 +136,8 @@ def describe_system(system) -> str:
         mot = f"straight tow at {tw.speed:.4g} m/s ({tw.speed / KNOT:.3g} kn)"
         if tw.current:
             mot += f", current {tw.current:.4g} m/s against the course"
+        if system.current is not None:
+            mot += ", " + system.current.describe()
     else:
         mot = (f"{tw.speed:.4g} m/s ({tw.speed / KNOT:.3g} kn) on a {tw.turn_radius:.5g} m radius,"
                f" {tw.turn} turn (Omega = {tw.omega:+.5g} rad/s)")

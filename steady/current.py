@@ -111,6 +111,19 @@ class Current:
         """The largest speed of the current at any depth (m/s)."""
         return max(math.hypot(a, b) for a, b in zip(self.along, self.across))
 
+    def describe(self, speed=lambda v: f"{v:.4g} m/s", length=lambda x: f"{x:.4g} m") -> str:
+        """A few words: 'current 0.5 m/s toward 180 deg' or a profile's end rows (speed,
+        length: formatters of an SI value with its unit)."""
+        def row(i):
+            a, b = self.along[i], self.across[i]
+            d = math.degrees(math.atan2(b, a)) % 360.0
+            return f"{speed(math.hypot(a, b))} toward {d:.4g} deg"
+        if self.uniform:
+            return f"current {row(0)}"
+        k = len(self.depth) - 1
+        return (f"current profile of {k + 1} rows: {row(0)} at {length(self.depth[0])} to "
+                f"{row(k)} at {length(self.depth[k])} deep")
+
     def at(self, depth) -> tuple[np.ndarray, np.ndarray]:
         """(along, across) (m/s) at depths (m), as the compiled models evaluate it."""
         d = np.atleast_1d(np.asarray(depth, dtype=float))

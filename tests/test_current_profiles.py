@@ -334,5 +334,5 @@ def test_example_sheared_current_runs_in_both_models(tmp_path, monkeypatch, caps
     assert s["status"] == "converged"
     leg = s["legs"][0]
     assert abs(leg["diff_percent"]["body_depth"]) < 0.5
-    raw = tomllib.loads(EXAMPLE.read_text())
-    assert "profile" in raw["current"] and "tow" not in raw or "current" not in raw["tow"]
+    from towline.validation.cases_current import SCENARIO
+    assert tomllib.loads(EXAMPLE.read_text()) == tomllib.loads(SCENARIO)  # the validation case's

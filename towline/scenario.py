@@ -505,6 +505,8 @@ def describe_system(system, units=None) -> str:
     turn = ("straight" if tw.straight else
             f"on a {q(tw.turn_radius, 'length', 5)} {tw.turn} turn")
     cur = f", current {q(tw.current, 'speed')}" if tw.current else ""
+    if system.current is not None:
+        cur = ", " + system.current.describe(lambda v: q(v, "speed"), lambda x: q(x, "length"))
     return (f"cable {q(cb.length, 'length', 5)} x {q(cb.diameter, 'length', 3)}, {what}, "
             f"{fl.name}; vehicle at {q(tw.speed, 'speed')} {turn}{cur}")
 

@@ -126,7 +126,7 @@ def load_all() -> dict[str, Case]:
     """Import every case module (registration happens at import) and return the registry."""
     from . import (cases_analytic, cases_lumped, cases_paper, cases_peer,  # noqa: F401
                    cases_sections, cases_whoi)
-    from . import cases_continuation  # noqa: F401
+    from . import cases_continuation, cases_current  # noqa: F401
 
     return CASES
 
