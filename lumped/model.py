@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from towline.steady import description as D
 from towline.steady import forces as F
 from towline.steady.current import Current
 from towline.steady.model import System
@@ -336,14 +337,16 @@ def discretize(system: System, opts: LumpedOptions, *, max_speed: float | None =
     L0s = lay.L0
     ea_default = any(e[1] for e in eas)
 
-    def per_seg(f):
-        vals = np.array([f(c, k) for k, c in enumerate(secs)], dtype=float)
-        return vals[lay.section]
+    # the physical description's section records (steady/description.py), per segment
+    rec = D.sections(system)[lay.section]
 
-    ea = per_seg(lambda c, k: eas[k][0])
-    m = per_seg(lambda c, k: c.mass(fl))
-    w = per_seg(lambda c, k: c.wet_weight(fl))
-    m_a = per_seg(lambda c, k: c.added_mass(fl))
+    def per_seg(f):
+        return rec[:, f].copy()
+
+    ea = np.array([e[0] for e in eas], dtype=float)[lay.section]
+    m = per_seg(D.S_M)
+    w = per_seg(D.S_W)
+    m_a = per_seg(D.S_MA)
     c_int = opts.damping_ratio * L0s * np.sqrt(ea * m)
     omegas = 2.0 * np.sqrt(ea / (m * L0s * L0s))
     omega = float(omegas.max())
@@ -361,17 +364,16 @@ def discretize(system: System, opts: LumpedOptions, *, max_speed: float | None =
         cur = (-float(tow.current), 0.0, 0.0)  # against the initial course (+x)
 
     def point(nd, b):
-        return (nd, b.virtual_mass(fl), b.wet_weight(fl), b.drag_law_code, b.cda,
-                float(b.reference_diameter or 0.0), b.cla)
+        r = D.body(b, fl)  # its record of the physical description
+        return (nd, r[D.B_M], r[D.B_W], r[D.B_LAW], r[D.B_CDA], r[D.B_DREF], r[D.B_CLA])
 
     bodies = [point(0, bd)] + [point(nd, ib.body) for nd, ib in zip(lay.inline_nodes,
                                                                       system.inline)]
     prm = P.pack(rho=fl.density, mu=fl.viscosity, current=cur,
                  stretch_limit=opts.stretch_limit, L0=L0s, EA=ea, c_int=c_int, m=m, w=w,
-                 m_a=m_a, d=per_seg(lambda c, k: c.diameter),
-                 cdlaw=per_seg(lambda c, k: c.cd_law), cd=per_seg(lambda c, k: c.cd_normal),
-                 ctlaw=per_seg(lambda c, k: c.ct_law), ct=per_seg(lambda c, k: c.ct),
-                 ks=per_seg(lambda c, k: c.ks), lay=per_seg(lambda c, k: c.lay_sign),
+                 m_a=m_a, d=per_seg(D.S_D), cdlaw=per_seg(D.S_CDLAW), cd=per_seg(D.S_CD),
+                 ctlaw=per_seg(D.S_CTLAW), ct=per_seg(D.S_CT), ks=per_seg(D.S_KS),
+                 lay=per_seg(D.S_LAY),
                  bodies=bodies, profile_table=prof.table() if prof is not None else None)
     # --- time-step limits (s)
     limits = {"axial": RK4_RADIUS / omega}

@@ -39,8 +39,10 @@ below the vehicle (the tow point at the surface), found by shooting on D (steady
 The body end (45)-(47) and an in-line body's jump take their drag along the V at their depth.
 
 Everything is SI: T in N, angles in rad, lengths in m.  The parameter vector ``p`` is built by
-:func:`pack` (indices P_*; in MODE_FLOW the current's table follows at p[N_P:], packed as
-steady/current.py says).
+:func:`pack_section` (indices P_*): its head p[0:N_S] is the section's record of the physical
+description (steady/description.py, the packing both models read), the fluid and the motion
+follow; in MODE_FLOW the current's table follows at p[N_P:], packed as steady/current.py says.
+A point body's vector is its record of the same module (B_*).
 """
 
 from __future__ import annotations
@@ -52,23 +54,26 @@ import numpy as np
 
 from towline.jit import njit
 
+from . import description as D
 from . import forces as F
 from .current import flow_at
 
-# ---- parameter vector layout (all float64, SI)
-P_M = 0  # mass per unstretched length m (kg/m)
-P_W = 1  # net weight per unstretched length w (N/m), Eq. (13)
-P_MA = 2  # normal added mass per unstretched length m_a (kg/m)
-P_OMEGA = 3  # angular speed W >= 0 (rad/s), port turn
-P_D = 4  # cable diameter d (m)
-P_RHO = 5  # fluid density (kg/m^3)
-P_MU = 6  # fluid dynamic viscosity (Pa s)
-P_CDLAW = 7  # normal drag law code (steady.forces.CD_*)
-P_CD = 8  # constant C_D (for CD_CONSTANT)
-P_CTLAW = 9  # tangential drag law code (steady.forces.CT_*)
-P_CT = 10  # tangential coefficient (for CT_DIAMETER / CT_PERIMETER)
-P_KS = 11  # K_s of Eq. (28)
-P_LAY = 12  # side-force sign along +b (+-1, 0 for a circular cable)
+# ---- parameter vector layout (all float64, SI).  p[0:N_S]: the section's record
+# (steady/description.py: names, units); a starboard turn's record has its lay sign flipped
+P_M = D.S_M  # mass per unstretched length m (kg/m)
+P_W = D.S_W  # net weight per unstretched length w (N/m), Eq. (13)
+P_MA = D.S_MA  # normal added mass per unstretched length m_a (kg/m)
+P_D = D.S_D  # cable diameter d (m)
+P_CDLAW = D.S_CDLAW  # normal drag law code (steady.forces.CD_*)
+P_CD = D.S_CD  # constant C_D (for CD_CONSTANT)
+P_CTLAW = D.S_CTLAW  # tangential drag law code (steady.forces.CT_*)
+P_CT = D.S_CT  # tangential coefficient (for CT_DIAMETER / CT_PERIMETER)
+P_KS = D.S_KS  # K_s of Eq. (28)
+P_LAY = D.S_LAY  # side-force sign along +b (+-1, 0 for a circular cable)
+# then the fluid and the motion
+P_RHO = 10  # fluid density (kg/m^3)
+P_MU = 11  # fluid dynamic viscosity (Pa s)
+P_OMEGA = 12  # angular speed W >= 0 (rad/s), port turn
 P_INV_EA = 13  # 1/EA (1/N); 0 = inextensible
 P_ADDED = 14  # ADDED_PAPER or ADDED_MORISON
 P_MODE = 15  # MODE_TURN or MODE_STRAIGHT
@@ -100,20 +105,30 @@ STATUS_TEXT = {OK: "ok", SLACK: "tension reached zero (T <= 0)",
 SIN_PHI_MIN = 1e-9
 
 
-def pack(*, m, w, ma, omega, d, rho, mu, cd_law, cd, ct_law, ct, ks, lay, inv_ea, added,
-         mode, u, flow=None, depth_body=0.0) -> np.ndarray:
-    """The parameter vector p (SI floats) of :func:`rhs`; flow: the current's packed table
-    (steady/current.py Current.table, MODE_FLOW), depth_body: D (m)."""
+def pack_section(sec, *, rho, mu, omega, inv_ea, added, mode, u, flow=None,
+                 depth_body=0.0) -> np.ndarray:
+    """The parameter vector p (SI floats) of :func:`rhs`: the section's record sec
+    (steady/description.py) at its head, then the fluid (kg/m^3, Pa s) and the motion (P_*);
+    flow: the current's packed table (steady/current.py Current.table, MODE_FLOW), depth_body:
+    D (m)."""
     tab = np.zeros(0) if flow is None else np.asarray(flow, dtype=float)
     p = np.zeros(N_P + tab.shape[0])
     p[N_P:] = tab
+    p[0:D.N_S] = sec
     p[P_DB], p[P_NCUR] = depth_body, tab.shape[0] // 3
-    p[P_M], p[P_W], p[P_MA], p[P_OMEGA] = m, w, ma, omega
-    p[P_D], p[P_RHO], p[P_MU] = d, rho, mu
-    p[P_CDLAW], p[P_CD], p[P_CTLAW], p[P_CT] = cd_law, cd, ct_law, ct
-    p[P_KS], p[P_LAY], p[P_INV_EA], p[P_ADDED] = ks, lay, inv_ea, added
+    p[P_RHO], p[P_MU], p[P_OMEGA] = rho, mu, omega
+    p[P_INV_EA], p[P_ADDED] = inv_ea, added
     p[P_MODE], p[P_U] = mode, u
     return p
+
+
+def pack(*, m, w, ma, omega, d, rho, mu, cd_law, cd, ct_law, ct, ks, lay, inv_ea, added,
+         mode, u, flow=None, depth_body=0.0) -> np.ndarray:
+    """:func:`pack_section` with the section given field by field (SI)."""
+    sec = D.section_record(m=m, w=w, ma=ma, d=d, cd_law=cd_law, cd=cd, ct_law=ct_law, ct=ct,
+                           ks=ks, lay=lay)
+    return pack_section(sec, rho=rho, mu=mu, omega=omega, inv_ea=inv_ea, added=added,
+                        mode=mode, u=u, flow=flow, depth_body=depth_body)
 
 
 @njit(inline="always")
@@ -379,15 +394,14 @@ def integrate(y0, p, s_out, rtol, atol, max_steps):
 
 
 # ----------------------------------------------------------------------------- body end
-B_WB = 0  # net weight of the body in the fluid w_B (N), Eq. (44)
-B_MB = 1  # virtual mass M_B (kg), Eq. (43)
-B_RHO = 2
-B_MU = 3
-B_LAW = 4  # steady.forces.BODY_CD_*
-B_CDA = 5  # C_D * reference area (m^2)
-B_DREF = 6  # reference diameter (m)
-B_CLA = 7  # downward lift coefficient * area (m^2)
-N_B = 8
+# a point body's vector: its record of the physical description (steady/description.py)
+B_WB = D.B_W  # net weight of the body in the fluid w_B (N), Eq. (44)
+B_MB = D.B_M  # virtual mass M_B (kg), Eq. (43)
+B_LAW = D.B_LAW  # steady.forces.BODY_CD_*
+B_CDA = D.B_CDA  # C_D * reference area (m^2)
+B_DREF = D.B_DREF  # reference diameter (m)
+B_CLA = D.B_CLA  # downward lift coefficient * area (m^2)
+N_B = D.N_B
 
 
 @njit
@@ -402,8 +416,8 @@ def body_end(r0, bp, p):
     if p[P_MODE] == MODE_FLOW:  # drag along V at the body's depth D: T0 tau0 = J w_eff + D V/|V|
         vx, vz = flow_velocity(p, 0.0)
         v = math.sqrt(vx * vx + vz * vz)
-        drag = F.body_drag(v, bp[B_RHO], bp[B_MU], bp[B_LAW], bp[B_CDA], bp[B_DREF])
-        w_eff = bp[B_WB] + 0.5 * bp[B_RHO] * bp[B_CLA] * v * v
+        drag = F.body_drag(v, p[P_RHO], p[P_MU], bp[B_LAW], bp[B_CDA], bp[B_DREF])
+        w_eff = bp[B_WB] + 0.5 * p[P_RHO] * bp[B_CLA] * v * v
         dx = drag * vx / v if v > 0.0 else 0.0
         dz = drag * vz / v if v > 0.0 else 0.0
         y[2] = math.atan2(w_eff, dz)
@@ -418,8 +432,8 @@ def body_end(r0, bp, p):
         v = p[P_OMEGA] * r0
         cen = bp[B_MB] * r0 * p[P_OMEGA] ** 2
         y[3] = r0
-    drag = F.body_drag(v, bp[B_RHO], bp[B_MU], bp[B_LAW], bp[B_CDA], bp[B_DREF])
-    w_eff = bp[B_WB] + 0.5 * bp[B_RHO] * bp[B_CLA] * v * v
+    drag = F.body_drag(v, p[P_RHO], p[P_MU], bp[B_LAW], bp[B_CDA], bp[B_DREF])
+    w_eff = bp[B_WB] + 0.5 * p[P_RHO] * bp[B_CLA] * v * v
     y[2] = math.atan2(w_eff, -cen)
     y[1] = math.atan2(math.sqrt(w_eff * w_eff + cen * cen), drag)
     y[0] = math.sqrt(w_eff * w_eff + cen * cen + drag * drag)
@@ -455,11 +469,11 @@ def inline_jump(y, jb, p):
     else:
         v = p[P_OMEGA] * y[3]
         cen = jb[B_MB] * y[3] * p[P_OMEGA] ** 2
-    drag = F.body_drag(v, jb[B_RHO], jb[B_MU], int(jb[B_LAW]), jb[B_CDA], jb[B_DREF])
+    drag = F.body_drag(v, p[P_RHO], p[P_MU], int(jb[B_LAW]), jb[B_CDA], jb[B_DREF])
     if p[P_MODE] == MODE_FLOW and v > 0.0:
         dr = drag * vz / v
         drag = drag * vx / v
-    w_eff = jb[B_WB] + F.body_lift(v, jb[B_RHO], jb[B_CLA])
+    w_eff = jb[B_WB] + F.body_lift(v, p[P_RHO], jb[B_CLA])
     T = y[0]
     sphi = math.sin(y[1])
     vr = T * sphi * math.cos(y[2]) - cen

@@ -31,6 +31,7 @@ import numpy as np
 
 from towline.errors import InputError
 
+from . import description as D
 from . import equations as E
 from . import forces as F
 from .model import System
@@ -152,13 +153,12 @@ def setup(system: System, options: SolveOptions) -> _Setup:
     mode = E.MODE_TURN if not straight else (E.MODE_STRAIGHT if flow is None else E.MODE_FLOW)
 
     def params(c):
-        return E.pack(m=c.mass(fl), w=c.wet_weight(fl), ma=c.added_mass(fl), omega=om,
-                      d=c.diameter, rho=fl.density, mu=fl.viscosity, cd_law=float(c.cd_law),
-                      cd=c.cd_normal, ct_law=float(c.ct_law), ct=c.ct, ks=c.ks,
-                      lay=c.lay_sign * (-1.0 if mirror else 1.0),
-                      inv_ea=(1.0 / c.EA) if elastic else 0.0,
-                      added=E.ADDED_MORISON if options.added_mass == "morison"
-                      else E.ADDED_PAPER, mode=mode, u=u, flow=flow)
+        sec = D.section(c, fl)  # the physical description's record (steady/description.py)
+        sec[D.S_LAY] *= -1.0 if mirror else 1.0
+        return E.pack_section(sec, rho=fl.density, mu=fl.viscosity, omega=om,
+                              inv_ea=(1.0 / c.EA) if elastic else 0.0,
+                              added=E.ADDED_MORISON if options.added_mass == "morison"
+                              else E.ADDED_PAPER, mode=mode, u=u, flow=flow)
 
     p = params(secs[0])
     bp = body_params(bd, fl)
@@ -178,16 +178,9 @@ def setup(system: System, options: SolveOptions) -> _Setup:
 
 
 def body_params(bd, fl) -> np.ndarray:
-    """A point body's record for the equations (equations.B_*, SI)."""
-    bp = np.zeros(E.N_B)
-    bp[E.B_WB] = bd.wet_weight(fl)
-    bp[E.B_MB] = bd.virtual_mass(fl)
-    bp[E.B_RHO], bp[E.B_MU] = fl.density, fl.viscosity
-    bp[E.B_LAW] = float(bd.drag_law_code)
-    bp[E.B_CDA] = bd.cda
-    bp[E.B_DREF] = float(bd.reference_diameter or 0.0)
-    bp[E.B_CLA] = bd.cla
-    return bp
+    """A point body's vector for the equations (equations.B_*, SI): its record of the physical
+    description (steady/description.py)."""
+    return D.body(bd, fl)
 
 
 def _line(system: System, params) -> tuple:
@@ -222,7 +215,7 @@ def r0_bounds(st: _Setup) -> tuple[float, float]:
             [st.bp] + [r for r in st.line[2] if r[E.JB_HAS] == 1.0]
         rows = [st.p] if st.line is None else list(st.line[0])
         t_star = sum(math.hypot(abs(b[E.B_WB]), b[E.B_MB] * om * om * rmax)
-                     + F.body_drag(v, b[E.B_RHO], b[E.B_MU], b[E.B_LAW], b[E.B_CDA],
+                     + F.body_drag(v, st.p[E.P_RHO], st.p[E.P_MU], b[E.B_LAW], b[E.B_CDA],
                                    b[E.B_DREF]) for b in bodies)
         t_star += l_ * max(abs(p[E.P_W]) + p[E.P_M] * om * om * rmax
                            + F.normal_drag(v, p[E.P_D], p[E.P_RHO], p[E.P_MU], p[E.P_CDLAW],
