@@ -336,3 +336,27 @@ def test_example_sheared_current_runs_in_both_models(tmp_path, monkeypatch, caps
     assert abs(leg["diff_percent"]["body_depth"]) < 0.5
     from towline.validation.cases_current import SCENARIO
     assert tomllib.loads(EXAMPLE.read_text()) == tomllib.loads(SCENARIO)  # the validation case's
+
+
+@pytest.mark.parametrize("stepper", ["rk4", "implicit"])
+def test_restart_in_a_profile_is_exact(tmp_path, stepper):
+    """A turn in a profile stopped at max_time 8.2 s (RK4 at 8.2 s, the implicit stepper at
+    the end of its block) and continued from its checkpoint (which rebuilds the system,
+    [current] included): the same bits as one run to 20 s."""
+    sysm = small(current=SMALL_SHEAR)
+
+    def sim(max_time):
+        o = LumpedOptions(n_segments=8, output_interval=0.5, stepper=stepper, max_time=max_time)
+        return Simulation(sysm, [Leg(kind="turn", radius=20.0, direction="port",
+                                     transition=2.0, duration=1e9)], o, start="straight")
+    full = sim(20.0).run()
+    ck = tmp_path / "ck.npz"
+    first = sim(8.2).run(checkpoint=ck)
+    assert first.status.reason == "finished" and 7.9 < first.t < 15.0
+    again = Simulation.from_checkpoint(ck, max_time=20.0)
+    assert again.system.current == sysm.current and again.disc.profile is not None
+    second = again.run()
+    assert len(second.samples.t) > 5
+    assert np.array_equal(second.r, full.r) and np.array_equal(second.v, full.v)
+    k = np.searchsorted(full.samples.t, second.samples.t[0])
+    assert np.array_equal(second.samples.r, full.samples.r[k:])
