@@ -8,10 +8,11 @@ continuum solution (several in aerial cases); Newton (lumped.equilibrium) turns 
 discrete steady state of the same N-segment model the time stepper integrates ("roots", sorted
 by body radius; with several, each gets its linear stability verdict).  There is no
 like-with-like reference when the steady solver cannot represent the leg's flow: a current
-during a turn (the flow relative to the turning cable changes with heading: no steady state
-at all), or a current on a straight leg that is not along its course (the steady straight tow
-takes a current along the course only).  Then the leg's reference says why
-("no steady reference: ...").
+during a turn, uniform or a profile (the flow relative to the turning cable changes with
+heading: no steady state at all), or a current with a vertical component.  A straight leg in
+a current across its course or varying with depth is compared with the steady straight tow in
+that current rotated to the leg's course (steady/equations.py MODE_FLOW).  Without a
+reference the leg's reference says why ("no steady reference: ...").
 
 Distance of a sample to root k (dimensionless): the largest of
 
