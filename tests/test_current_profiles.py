@@ -360,3 +360,23 @@ def test_restart_in_a_profile_is_exact(tmp_path, stepper):
     assert np.array_equal(second.r, full.r) and np.array_equal(second.v, full.v)
     k = np.searchsorted(full.samples.t, second.samples.t[0])
     assert np.array_equal(second.samples.r, full.samples.r[k:])
+
+
+@pytest.mark.parametrize("how", ["section", "lumped"])
+def test_straight_leg_across_a_uniform_current_has_a_steady_reference(how):
+    """A uniform current across the course (a [current] table, or [lumped] current as a
+    vector): the straight leg converges on its discrete steady state, whose continuum twin is
+    the steady straight tow in that current (MODE_FLOW), no longer 'no steady reference'."""
+    if how == "section":
+        sysm = small(current={"speed": "0.2m/s", "direction": "90deg"})
+        opts = LumpedOptions(n_segments=8, window=10.0, output_interval=0.5)
+    else:
+        sysm = small()
+        opts = LumpedOptions(n_segments=8, window=10.0, output_interval=0.5,
+                             current=(0.0, 0.0, 0.2))
+    res = Simulation(sysm, [Leg(kind="straight", until="converged")], opts,
+                     start="straight").run(keep_samples=False)
+    lg = res.legs[0]
+    assert res.status.reason == "converged" and lg.converged, res.status
+    assert not lg.no_reference and lg.equilibrium is not None and lg.steady is not None
+    assert lg.settled["body_z"] > 0.1  # pushed to starboard
