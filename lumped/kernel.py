@@ -303,8 +303,9 @@ MAX_SOA_SEGMENTS = S - 1
 # row offsets (elements) in the SoA block: state X (r then v), stage state Y, stage sums K (k_r
 # then k_v), accelerations A, segment work W (tension, strain, tangent, half drag - weight),
 # the general laws' rows W_VT .. W_CS, the line's properties P (per segment: 1/L0, EA,
-# c_int/L0, half wet weight, half added mass, constant-law K_N, K_T; per node: 1/a, a - h1, a - h2) and the
-# point loads F (per node; zero where there is no point body)
+# c_int/L0, half wet weight, half added mass, constant-law K_N, K_T; per node: 1/a, a - h1, a - h2), the
+# point loads F (per node; zero where there is no point body) and, with a current profile, the
+# current at each segment's midpoint C (m/s, _currents_soa; unused for a uniform current)
 X_RX, X_RY, X_RZ, X_VX, X_VY, X_VZ = (k * S for k in range(6))
 Y_RX, Y_RY, Y_RZ, Y_VX, Y_VY, Y_VZ = (k * S for k in range(6, 12))
 K_RX, K_RY, K_RZ, K_VX, K_VY, K_VZ = (k * S for k in range(12, 18))
@@ -314,7 +315,8 @@ W_VT, W_VN, W_L, W_CT, W_CN, W_CS = (k * S for k in range(29, 35))
 P_IL0, P_EA, P_CL, P_HW, P_HMA, P_KN, P_KT = (k * S for k in range(35, 42))
 P_IA, P_E1, P_E2 = (k * S for k in range(42, 45))
 F_X, F_Y, F_Z = (k * S for k in range(45, 48))
-N_ROWS = 48
+C_X, C_Y, C_Z = (k * S for k in range(48, 51))
+N_ROWS = 51
 #: prm's per-segment fields copied into the P rows (in that order), then the node constants
 _P_FIELDS = (G_IL0, G_EA, G_CL, G_HW, G_HMA, G_KN, G_KT)
 _N_FIELDS = (N_IA, N_E1, N_E2)
@@ -342,15 +344,41 @@ def _seg_geom_soa(B, j, cx, cy, cz):
                      cx, cy, cz)
 
 
-@njit(error_model="numpy")
-def _segments_soa(nseg, B, prm, profile=None):
-    """Constant coefficients: per segment j of the stage state Y into the W rows: tension T
-    (N), strain (-), unit tangent tau and H (N, _seg_h).  profile: as _rhs's."""
+@njit
+def _currents_soa(nseg, B, prm):
+    """A current profile (prm's table) at each segment's midpoint depth of the stage state Y
+    into the C rows (a scalar pass: the table lookup branches), so that the segment passes
+    after it read rows and stay vectorized."""
     cx = prm[I_CURX]
     cy = prm[I_CURY]
     cz = prm[I_CURZ]
     for j in range(nseg):
-        fx, fy, fz = _flow(profile, 0.5 * (B[Y_RY + j] + B[Y_RY + j + 1]), cx, cy, cz)
+        fx, fy, fz = _flow(prm, 0.5 * (B[Y_RY + j] + B[Y_RY + j + 1]), cx, cy, cz)
+        B[C_X + j] = fx
+        B[C_Y + j] = fy
+        B[C_Z + j] = fz
+
+
+@njit(inline="always")
+def _seg_flow_soa(profile, B, j, cx, cy, cz):
+    """The current (m/s) at segment j: the uniform (cx, cy, cz) for profile None (compiled
+    away), else the C rows (_currents_soa)."""
+    if profile is None:
+        return cx, cy, cz
+    return B[C_X + j], B[C_Y + j], B[C_Z + j]
+
+
+@njit(error_model="numpy")
+def _segments_soa(nseg, B, prm, profile=None):
+    """Constant coefficients: per segment j of the stage state Y into the W rows: tension T
+    (N), strain (-), unit tangent tau and H (N, _seg_h).  profile: as _rhs's."""
+    if profile is not None:
+        _currents_soa(nseg, B, prm)
+    cx = prm[I_CURX]
+    cy = prm[I_CURY]
+    cz = prm[I_CURZ]
+    for j in range(nseg):
+        fx, fy, fz = _seg_flow_soa(profile, B, j, cx, cy, cz)
         L, tx, ty, tz, eps, ten, ux, uy, uz, vt, px, py, pz = _seg_geom_soa(B, j, fx, fy, fz)
         vn = math.sqrt(px * px + py * py + pz * pz)
         c_t, c_n, c_s = _seg_coeffs(L, vt, vn, B[P_KN + j], B[P_KT + j], prm, nseg, j, None)
@@ -369,12 +397,15 @@ def _segments_soa(nseg, B, prm, profile=None):
 @njit(error_model="numpy")
 def _geometry_soa(nseg, B, prm, profile=None):
     """General laws, pass 1 (vectorized): tension, strain, tangent, stretched length L (m),
-    V_t (signed) and V_n = |V_perp| (m/s), Eq. (21)."""
+    V_t (signed) and V_n = |V_perp| (m/s), Eq. (21).  A profile: into the C rows first, read
+    again by _drag_soa."""
+    if profile is not None:
+        _currents_soa(nseg, B, prm)
     cx = prm[I_CURX]
     cy = prm[I_CURY]
     cz = prm[I_CURZ]
     for j in range(nseg):
-        fx, fy, fz = _flow(profile, 0.5 * (B[Y_RY + j] + B[Y_RY + j + 1]), cx, cy, cz)
+        fx, fy, fz = _seg_flow_soa(profile, B, j, cx, cy, cz)
         L, tx, ty, tz, eps, ten, ux, uy, uz, vt, px, py, pz = _seg_geom_soa(B, j, fx, fy, fz)
         B[W_TEN + j] = ten
         B[W_EPS + j] = eps
@@ -405,7 +436,7 @@ def _drag_soa(nseg, B, prm, profile=None):
     cy = prm[I_CURY]
     cz = prm[I_CURZ]
     for j in range(nseg):
-        fx, fy, fz = _flow(profile, 0.5 * (B[Y_RY + j] + B[Y_RY + j + 1]), cx, cy, cz)
+        fx, fy, fz = _seg_flow_soa(profile, B, j, cx, cy, cz)
         tx = B[W_TX + j]
         ty = B[W_TY + j]
         tz = B[W_TZ + j]
