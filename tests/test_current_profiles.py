@@ -380,3 +380,14 @@ def test_straight_leg_across_a_uniform_current_has_a_steady_reference(how):
     assert res.status.reason == "converged" and lg.converged, res.status
     assert not lg.no_reference and lg.equilibrium is not None and lg.steady is not None
     assert lg.settled["body_z"] > 0.1  # pushed to starboard
+
+
+def test_set_flags_give_a_current_section_and_the_title_says_so(tmp_path, monkeypatch, capsys):
+    """--set current.speed=... --set current.direction=... is a [current] table; the case's
+    title names the fields changed from the preset."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["steady", "--preset", "whoi-towed", "--set", "tow.current=0", "--set",
+                 "current.speed=0.5m/s", "--set", "current.direction=180deg"]) == 0
+    out = capsys.readouterr().out
+    assert "current.speed = 0.5m/s" in out and "current 0.5 m/s toward 180 deg" in out
+    assert "331.180" in out  # today's whoi-towed depth (tow.current = 0.5 m/s), unchanged

@@ -518,7 +518,7 @@ def changed_from_preset(raw: dict[str, Any], name: str | None) -> list[str]:
         return []
     base = cases.preset(name)
     out = []
-    for sec in SCHEMA:
+    for sec in (*SCHEMA, "current"):
         b, r = base.get(sec) or {}, raw.get(sec) or {}
         out += [f"{sec}.{k} = {v}" for k, v in r.items() if b.get(k) != v]
     return out
