@@ -339,14 +339,8 @@ def discretize(system: System, opts: LumpedOptions, *, max_speed: float | None =
 
     # the physical description's section records (steady/description.py), per segment
     rec = D.sections(system)[lay.section]
-
-    def per_seg(f):
-        return rec[:, f].copy()
-
     ea = np.array([e[0] for e in eas], dtype=float)[lay.section]
-    m = per_seg(D.S_M)
-    w = per_seg(D.S_W)
-    m_a = per_seg(D.S_MA)
+    m, w, m_a = (rec[:, f].copy() for f in (D.S_M, D.S_W, D.S_MA))
     c_int = opts.damping_ratio * L0s * np.sqrt(ea * m)
     omegas = 2.0 * np.sqrt(ea / (m * L0s * L0s))
     omega = float(omegas.max())
@@ -363,23 +357,17 @@ def discretize(system: System, opts: LumpedOptions, *, max_speed: float | None =
     else:
         cur = (-float(tow.current), 0.0, 0.0)  # against the initial course (+x)
 
-    def point(nd, b):
-        r = D.body(b, fl)  # its record of the physical description
-        return (nd, r[D.B_M], r[D.B_W], r[D.B_LAW], r[D.B_CDA], r[D.B_DREF], r[D.B_CLA])
-
-    bodies = [point(0, bd)] + [point(nd, ib.body) for nd, ib in zip(lay.inline_nodes,
-                                                                      system.inline)]
+    # the point bodies' records of the physical description, at their nodes
+    bodies = [(0, D.body(bd, fl))] + [(nd, D.body(ib.body, fl))
+                                      for nd, ib in zip(lay.inline_nodes, system.inline)]
     prm = P.pack(rho=fl.density, mu=fl.viscosity, current=cur,
-                 stretch_limit=opts.stretch_limit, L0=L0s, EA=ea, c_int=c_int, m=m, w=w,
-                 m_a=m_a, d=per_seg(D.S_D), cdlaw=per_seg(D.S_CDLAW), cd=per_seg(D.S_CD),
-                 ctlaw=per_seg(D.S_CTLAW), ct=per_seg(D.S_CT), ks=per_seg(D.S_KS),
-                 lay=per_seg(D.S_LAY),
+                 stretch_limit=opts.stretch_limit, L0=L0s, EA=ea, c_int=c_int, sections=rec,
                  bodies=bodies, profile_table=prof.table() if prof is not None else None)
     # --- time-step limits (s)
     limits = {"axial": RK4_RADIUS / omega}
     u = max_speed if max_speed is not None else 3.0 * (tow.speed + system.current_speed) + 1e-9
     tmax = max_tension if max_tension is not None else \
-        3.0 * (sum(abs(b[2]) for b in bodies)
+        3.0 * (sum(abs(b[1][D.B_W]) for b in bodies)
                + math.fsum(abs(c.wet_weight(fl)) * c.length for c in secs)) + 1e-9
     m_eff = m * L0s + m_a * L0s
     limits["transverse"] = float((RK4_RADIUS / (2.0 * np.sqrt(tmax / L0s / m_eff))).min())

@@ -23,7 +23,9 @@ I_NCUR         -        k, rows of the current's profile (0: the uniform I_CURX.
 =============  =======  =========================================================
 
 Per segment, field-major: field ``f`` of segment ``j`` is ``prm[seg(n, f) + j]``
-(``seg(n, f) = N_HDR + f n``):
+(``seg(n, f) = N_HDR + f n``), built from the discretization (L0, EA, c_int) and the
+physical description's record of the segment's section (steady/description.py S_*, the
+packing the steady solver reads too); the point bodies below from its body records (B_*):
 
 =========  =======  ===============================================================
 field      unit     meaning
@@ -85,6 +87,7 @@ from __future__ import annotations
 import numpy as np
 
 from towline.jit import njit
+from towline.steady import description as D
 from towline.steady import forces as F
 
 (I_NSEG, I_RHO, I_MU, I_CURX, I_CURY, I_CURZ, I_STRETCH, I_SIMPLE, I_NBODY,
@@ -142,17 +145,19 @@ def is_simple(cdlaw, ctlaw, ks, lay, rho, mu) -> bool:
                 and int(ctlaw) in (F.CT_DIAMETER, F.CT_PERIMETER) and no_side)
 
 
-def pack(*, rho, mu, current, stretch_limit, L0, EA, c_int, m, w, m_a, d, cdlaw, cd, ctlaw, ct,
-         ks, lay, bodies, profile_table=None) -> np.ndarray:
-    """The prm vector (layout in the module docstring) from per-segment arrays (N,) in SI:
-    L0 (m), EA (N), c_int (N s), m (kg/m), w (N/m), m_a (kg/m), d (m), law codes and
-    coefficients; bodies: [(node, virtual mass kg, wet weight N, law, CdA m^2, d_ref m,
-    ClA m^2), ...] with the end body first (node 0); profile_table: the current's profile
-    (steady/current.py Current.table in the inertial frame: depths, x, z), or None for the
-    uniform current."""
-    arrs = [np.asarray(a, dtype=float) for a in (L0, EA, c_int, m, w, m_a, d, cdlaw, cd,
-                                                  ctlaw, ct, ks, lay)]
-    L0, EA, c_int, m, w, m_a, d, cdlaw, cd, ctlaw, ct, ks, lay = arrs
+def pack(*, rho, mu, current, stretch_limit, L0, EA, c_int, sections, bodies,
+         profile_table=None) -> np.ndarray:
+    """The prm vector (layout in the module docstring) in SI from the physical description
+    (steady/description.py): sections (N, N_S), each segment's section record (m, w, m_a, d,
+    drag laws and coefficients, K_s, lay); bodies [(node, body record), ...] with the end body
+    first (node 0); and the discretization's per-segment arrays (N,): L0 (m), EA (N), c_int
+    (N s).  profile_table: the current's profile (steady/current.py Current.table in the
+    inertial frame: depths, x, z), or None for the uniform current."""
+    L0, EA, c_int = (np.asarray(a, dtype=float) for a in (L0, EA, c_int))
+    rec = np.asarray(sections, dtype=float)
+    m, w, m_a, d, cdlaw, cd, ctlaw, ct, ks, lay = (
+        rec[:, f].copy() for f in (D.S_M, D.S_W, D.S_MA, D.S_D, D.S_CDLAW, D.S_CD, D.S_CTLAW,
+                                   D.S_CT, D.S_KS, D.S_LAY))
     n = L0.shape[0]
     if not bodies or int(bodies[0][0]) != 0:
         raise ValueError("the end body (node 0) comes first")
@@ -184,7 +189,9 @@ def pack(*, rho, mu, current, stretch_limit, L0, EA, c_int, m, w, m_a, d, cdlaw,
     nm = np.zeros(n)
     nm += 0.5 * mseg  # lower half of segment j on node j
     nm[1:] += 0.5 * mseg[:-1]  # upper half of segment j - 1 on node j
-    for k, (nd, mv, wb, law, cda, dref, cla) in enumerate(bodies):
+    for k, (nd, rb) in enumerate(bodies):
+        mv, wb, law, cda, dref, cla = (rb[f] for f in (D.B_M, D.B_W, D.B_LAW, D.B_CDA,
+                                                       D.B_DREF, D.B_CLA))
         nd = int(nd)
         if not 0 <= nd < n:
             raise ValueError(f"point body {k} at node {nd} of {n}")

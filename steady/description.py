@@ -4,9 +4,9 @@ steady/model.py describes a tow with checked dataclasses (Fluid, Cable, Body); t
 models read it as numbers.  This module is the one place that turns the dataclasses into those
 numbers: one record per cable section and one per point body.  The steady solver puts a
 section's record at the head of its parameter vector (steady/equations.py: p[0:N_S] is the
-record, the motion follows) and a body's record in its body vector; the lumped model builds its
-per-segment and per-node fields from the same records (lumped/model.py discretize, packed by
-lumped/packing.py).  The fluid enters both as (density, viscosity) beside them.
+record, the motion follows) and a body's record in its body vector; the lumped model's packing
+takes the same records, one per segment and one per point body, and builds its per-segment and
+per-node fields from them (lumped/packing.py pack, called by lumped/model.py discretize).  The fluid enters both as (density, viscosity) beside them.
 
 Section record ``sec[f]`` (float64, per unstretched length where it says so):
 
