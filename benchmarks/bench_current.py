@@ -12,26 +12,19 @@ largest current speed, the same here).  Prints, fastest of several repeats:
    and the discrete steady state call (kernel.rhs_loop), uniform vs profile and their ratio;
 2. a whole straight-tow run of 300 s at N = 40, started hanging still below the ship
    (Simulation.run, sampling every 1 s), with RK4 (the same steps in both) and with the
-   implicit stepper (wall per step: its steps follow the motion), uniform vs profile.
+   implicit stepper at a step tolerance of 1e-7 of the length (wall per step: its steps follow
+   the motion), uniform vs profile.
 Wall times drift by tens of percent on a shared machine: read the ratios.
 """
 
 from __future__ import annotations
 
-import time
 import tomllib
 from dataclasses import replace
 
 import numpy as np
 
-
-def best(f, n):
-    ts = []
-    for _ in range(n):
-        t = time.perf_counter()
-        f()
-        ts.append(time.perf_counter() - t)
-    return min(ts)
+from bench_steady import best  # fastest of n calls (s); benchmarks/ is the script's folder
 
 
 def main() -> int:
@@ -70,7 +63,7 @@ def main() -> int:
         for sysm in (uni, prof):
             def run():
                 o = LumpedOptions(n_segments=40, stepper=stepper, max_time=300.0,
-                                  initial="hanging")
+                                  initial="hanging", step_tol=1e-7)
                 sim = Simulation(sysm, [Leg(kind="straight", duration=300.0)], o,
                                  start="straight")
                 return sim.run(keep_samples=False)
