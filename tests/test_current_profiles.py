@@ -305,7 +305,10 @@ def test_time_domain_in_a_shear_settles_on_the_discrete_state_and_converges_to_s
 def test_simulate_a_turn_in_a_profile_reports_no_steady_reference(tmp_path, monkeypatch,
                                                                    capsys):
     """tests/test_current_in_turn.py's small turn, in a [current] profile instead of
-    tow.current: the turn runs in the time domain and its summary says 'no steady reference'."""
+    tow.current: the turn runs in the time domain and its summary says 'no steady reference';
+    the straight exit leg, on a new heading, settles on its discrete steady state in the
+    profile rotated to its course, and the steady solver's twin of it agrees (0.015 % in
+    depth at N = 6)."""
     from test_current_in_turn import SMALL
     monkeypatch.chdir(tmp_path)
     text = SMALL.replace('current = "0.1m/s"\n', '') + (
@@ -317,6 +320,10 @@ def test_simulate_a_turn_in_a_profile_reports_no_steady_reference(tmp_path, monk
     assert rc in (0, 1)
     turn_part = out.split("leg 1 (turn")[1].split("leg 2")[0]
     assert "no steady reference" in turn_part
+    exit_part = out.split("leg 2 (straight): ")[1]
+    assert "settled on root 1 of 1" in exit_part and "no steady reference" not in exit_part
+    depth = exit_part.split("body depth (m)")[1].split()
+    assert abs(float(depth[4])) < 0.1  # diff % against the steady solver
 
 
 # ----------------------------------------------------------------------------- the example
