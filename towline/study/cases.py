@@ -109,6 +109,8 @@ def describe(scenario, options: dict[str, dict[str, Any]]) -> dict[str, Any]:
     s = scenario.system
     fl, cb, bd, tw = s.fluid, s.cable, s.body, s.tow
     v = tw.relative_speed
+    if s.current is not None:  # the vehicle through the water at the surface ([current] table)
+        v = math.hypot(tw.speed - s.current.along[0], s.current.across[0])
     cd = F.normal_drag(v, cb.diameter, fl.density, fl.viscosity, cb.cd_law, cb.cd_normal)
     re = cb.diameter * fl.density * v / fl.viscosity if fl.viscosity > 0 else 0.0
     return {"omega": tw.omega, "cable_wet_weight": cb.wet_weight(fl),
