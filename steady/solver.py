@@ -617,8 +617,9 @@ def at_body_depth(st: _Setup, depth: float) -> _Setup:
 def _shoot_depth(st: _Setup, options: SolveOptions, counter: list[int],
                  max_iter: int = 60) -> tuple[_Setup | None, str]:
     """MODE_FLOW: the body depth D with Y(l; D) = D (the vehicle at the surface), by secant
-    iteration from D = 0 on g(D) = Y(l; D) - D (a fixed-point step first); (setup at D, a
-    note for the message), or (None, reason) if an integration fails."""
+    iteration from D = 0 on g(D) = Y(l; D) - D (a fixed-point step first), to 1e-12 of the
+    length (accepted at 1e-8: the integrations' own noise); (setup at D, a note for the
+    message), or (None, why) if an integration fails or D does not converge."""
     so = np.array([st.length])
     tol = 1e-12 * st.length
 
@@ -632,17 +633,21 @@ def _shoot_depth(st: _Setup, options: SolveOptions, counter: list[int],
         counter[1] += 1
         return out[0, 5] - depth if status == E.OK else math.nan
 
+    failed = ": the integration met a singular point (no solution)"
     d0, g0 = 0.0, g(0.0)
     if not math.isfinite(g0):
-        return None, ""
-    d1 = d0 + g0
+        return None, failed
+    d1, g1 = d0 + g0, math.inf
     for it in range(max_iter):
         g1 = g(d1)
         if not math.isfinite(g1):
-            return None, ""
+            return None, failed
         if abs(g1) <= tol or g1 == g0:
             break
         d0, g0, d1 = d1, g1, d1 - g1 * (d1 - d0) / (g1 - g0)
+    if not abs(g1) <= 1e-8 * st.length:
+        return None, (f": the body depth in the current profile did not converge (Y(l) - D = "
+                      f"{g1:.3g} m after {max_iter} secant steps; no solution)")
     return at_body_depth(st, d1), f" (current profile: body depth shot to {abs(g1):.1e} m)"
 
 
@@ -656,15 +661,19 @@ def solve(system: System, options: SolveOptions | None = None) -> SteadyResult:
     st = setup(system, options)
     counter = [0, 0]
     if st.straight:
-        msg = ""
+        why = ": the integration met a singular point (no solution)"
+        note, ok = "", True
         if st.p[E.P_MODE] == E.MODE_FLOW:
-            st, msg = _shoot_depth(st, options, counter)
-        sol = _solution(st, 0.0, options, False) if st is not None else None
+            st_d, note = _shoot_depth(st, options, counter)
+            if st_d is None:
+                ok, why, note = False, note, ""
+            else:
+                st = st_d
+        sol = _solution(st, 0.0, options, False) if ok else None
         counter[0] += sol.nfev if sol else 0
         counter[1] += 1
         sols = [sol] if sol is not None else []
-        msg = ("straight tow: one solution" + msg if sols else
-               "straight tow: the integration met a singular point (no solution)")
+        msg = "straight tow: one solution" + note if sols else "straight tow" + why
         return SteadyResult(system=system, options=options, mode="straight", omega=0.0,
                             solutions=sols, r0_bounds=None, scan=None, message=msg,
                             integrations=counter[1], nfev=counter[0],

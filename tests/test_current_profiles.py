@@ -398,3 +398,18 @@ def test_set_flags_give_a_current_section_and_the_title_says_so(tmp_path, monkey
     out = capsys.readouterr().out
     assert "current.speed = 0.5m/s" in out and "current 0.5 m/s toward 180 deg" in out
     assert "331.180" in out  # today's whoi-towed depth (tow.current = 0.5 m/s), unchanged
+
+
+def test_depth_shooting_converges_or_says_it_did_not():
+    """The steady straight tow in a profile shoots for the body depth: converged to 1e-12 of
+    the length in a few secant steps; cut short (one step), it says so instead of returning a
+    shape whose current sits at the wrong depths."""
+    from towline.steady.solver import _shoot_depth, setup
+    sysm = build_system({"preset": "whoi-towed", "tow": {"current": 0.0},
+                         "current": WHOI_SHEAR}).system
+    st = setup(sysm, SolveOptions())
+    counter = [0, 0]
+    st_d, note = _shoot_depth(st, SolveOptions(), counter)
+    assert st_d is not None and "shot to" in note and counter[1] <= 8
+    st_1, why = _shoot_depth(st, SolveOptions(), [0, 0], max_iter=1)
+    assert st_1 is None and "did not converge" in why
