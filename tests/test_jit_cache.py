@@ -75,3 +75,21 @@ def test_numba_blas_probe_skipped_and_blas_still_works(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                          check=True, cwd=tmp_path)
     assert out.stdout.split() == ["1.5", "False", "3.0", "True"]
+
+
+def test_the_chosen_dir_holds_even_when_numba_was_imported_first(tmp_path):
+    """numba reads NUMBA_CACHE_DIR when it is first imported; a module that imports numba
+    before towline.jit (lumped/kernel.py does, for numba.types) must not send the cache back
+    beside the sources, where numba checks a kernel against its own file only (a wheel
+    upgraded in place then ran kernels compiled against the old callees)."""
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env["XDG_CACHE_HOME"] = str(tmp_path / "xdg")
+    code = ("import numba\n"
+            "import towline.jit as J\n"
+            "from towline.lumped import kernel as K\n"
+            "import os\n"
+            "print(numba.config.CACHE_DIR == os.environ['NUMBA_CACHE_DIR'] != '')\n"
+            "print(K._run_block_soa._cache._cache_path.startswith(numba.config.CACHE_DIR))\n")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True, cwd=tmp_path)
+    assert out.stdout.split() == ["True", "True"], out.stdout + out.stderr

@@ -117,6 +117,13 @@ if "numba.np.arraymath" not in sys.modules:
 import numba  # noqa: E402  (must come after NUMBA_CACHE_DIR is set)
 from numba.core import event as _event  # noqa: E402
 
+# numba reads NUMBA_CACHE_DIR once, when numba.core.config is first imported: a module that
+# imported numba before this one (lumped/kernel.py needs numba.types, for example) left it
+# empty, and numba then cached beside the sources, keyed on each file's own time stamp: an
+# upgraded install ran kernels compiled against the old callees.  The setting is read again
+# whenever a kernel's cache is made (after this module, through njit below), so set it here.
+if _dir is not None and not numba.config.CACHE_DIR:
+    numba.config.CACHE_DIR = _dir
 CACHE_DIR = os.environ.get("NUMBA_CACHE_DIR", "<beside the sources>")
 
 
