@@ -88,25 +88,28 @@ def body_frame(r_body: np.ndarray, vehicle_pos: np.ndarray, heading: np.ndarray)
     return np.stack([d[:, 0] * c - d[:, 2] * s, d[:, 1], d[:, 0] * s + d[:, 2] * c], axis=1)
 
 
-def derive(block: SampleBlock) -> dict[str, np.ndarray]:
-    """The columns of the module docstring for every sample of ``block`` (SI)."""
+#: the per-sample quantities :func:`derive_from` needs: what a log must hold to give every
+#: column of :func:`derive` (the body and vehicle positions, the vehicle's horizontal velocity
+#: ``vehicle_vx``/``vehicle_vz`` (m/s), the body-end segment's tension, the cable angle at the
+#: vehicle, and the block's own scalars)
+INPUTS = ("t", "leg", "vehicle_x", "vehicle_y", "vehicle_z", "vehicle_vx", "vehicle_vz",
+          "vehicle_heading", "body_x", "body_y", "body_z", "body_depth", "body_radius",
+          "top_tension", "body_tension", "lag_angle", "cable_angle", "convergence")
+
+
+def inputs(block: SampleBlock) -> dict[str, np.ndarray]:
+    """The :data:`INPUTS` of every sample of ``block`` (SI, each ``(k,)``)."""
     r = block.r
-    X = body_frame(r[:, 0], block.vehicle_pos, block.vehicle_heading)
     top = r[:, -1] - r[:, -2]
     horiz = np.hypot(top[:, 0], top[:, 2])
-    course = np.unwrap(np.arctan2(-block.vehicle_vel[:, 2], block.vehicle_vel[:, 0]))
-    turn_rate = (np.gradient(course, block.t.astype(float)) if len(course) > 1
-                 else np.full(len(course), np.nan))
     return {
         "t": block.t.astype(float), "leg": block.leg.astype(np.int64),
         "vehicle_x": block.vehicle_pos[:, 0], "vehicle_y": block.vehicle_pos[:, 1],
         "vehicle_z": block.vehicle_pos[:, 2],
-        "vehicle_speed": np.hypot(block.vehicle_vel[:, 0], block.vehicle_vel[:, 2]),
+        "vehicle_vx": block.vehicle_vel[:, 0], "vehicle_vz": block.vehicle_vel[:, 2],
         "vehicle_heading": block.vehicle_heading.astype(float),
-        "vehicle_course": course, "vehicle_turn_rate": turn_rate,
         "body_x": r[:, 0, 0], "body_y": r[:, 0, 1], "body_z": r[:, 0, 2],
-        "body_fwd": X[:, 0], "body_up": X[:, 1], "body_stbd": X[:, 2],
-        "body_depth": block.body_depth.astype(float), "layback": -X[:, 0], "lateral": X[:, 2],
+        "body_depth": block.body_depth.astype(float),
         "body_radius": block.body_radius.astype(float),
         "top_tension": block.top_tension.astype(float),
         "body_tension": block.tension[:, 0].astype(float),
@@ -114,6 +117,41 @@ def derive(block: SampleBlock) -> dict[str, np.ndarray]:
         "cable_angle": np.arctan2(top[:, 1], horiz),
         "convergence": block.convergence.astype(float),
     }
+
+
+def derive_from(x) -> dict[str, np.ndarray]:
+    """The columns of the module docstring from the :data:`INPUTS` ``x`` (a mapping of
+    ``(k,)`` arrays, SI): the same numbers whether ``x`` comes from a sample block
+    (:func:`inputs`) or from a log that stored them (logs/rrd_reader.py)."""
+    t = np.asarray(x["t"], dtype=float)
+    veh = np.stack([x["vehicle_x"], x["vehicle_y"], x["vehicle_z"]], axis=1)
+    body = np.stack([x["body_x"], x["body_y"], x["body_z"]], axis=1)
+    h = np.asarray(x["vehicle_heading"], dtype=float)
+    vx, vz = np.asarray(x["vehicle_vx"], float), np.asarray(x["vehicle_vz"], float)
+    X = body_frame(body, veh, h)
+    course = np.unwrap(np.arctan2(-vz, vx))
+    turn_rate = (np.gradient(course, t) if len(course) > 1
+                 else np.full(len(course), np.nan))
+    f = {k: np.asarray(x[k], dtype=float) for k in (
+        "body_depth", "body_radius", "top_tension", "body_tension", "lag_angle", "cable_angle",
+        "convergence")}
+    return {
+        "t": t, "leg": np.asarray(x["leg"]).astype(np.int64),
+        "vehicle_x": veh[:, 0], "vehicle_y": veh[:, 1], "vehicle_z": veh[:, 2],
+        "vehicle_speed": np.hypot(vx, vz), "vehicle_heading": h,
+        "vehicle_course": course, "vehicle_turn_rate": turn_rate,
+        "body_x": body[:, 0], "body_y": body[:, 1], "body_z": body[:, 2],
+        "body_fwd": X[:, 0], "body_up": X[:, 1], "body_stbd": X[:, 2],
+        "body_depth": f["body_depth"], "layback": -X[:, 0], "lateral": X[:, 2],
+        "body_radius": f["body_radius"], "top_tension": f["top_tension"],
+        "body_tension": f["body_tension"], "lag_angle": f["lag_angle"],
+        "cable_angle": f["cable_angle"], "convergence": f["convergence"],
+    }
+
+
+def derive(block: SampleBlock) -> dict[str, np.ndarray]:
+    """The columns of the module docstring for every sample of ``block`` (SI)."""
+    return derive_from(inputs(block))
 
 
 #: the columns the transient metrics read (lumped/metrics.py KINDS, with t and leg)
