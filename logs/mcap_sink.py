@@ -194,21 +194,7 @@ class McapSink:
             }
             self._ch = ch
             self._lits: dict[int, tuple] = {}  # node count -> sample_literals(n)
-            md = {
-                "format_version": FORMAT_VERSION,
-                "version": meta.version,
-                "n_nodes": str(int(meta.n_nodes)),
-                "scenario": _dumps(meta.scenario),
-                "model_options": _dumps(meta.model_options),
-                "solver": _dumps(meta.solver),
-                "legs": _dumps(meta.legs),
-                "scenario_name": meta.scenario_name or "",
-                "steady_overlay": _dumps(None if meta.steady_overlay is None
-                                         else np.asarray(meta.steady_overlay, float)),
-                "frames": "inertial 'world': x, y up, z (lumped/stream.py); 'map' is z-up for "
-                          "viewers; 'vehicle': x forward, y up, z starboard",
-            }
-            w.add_metadata("towline.run", md)
+            w.add_metadata("towline.run", run_metadata(meta))
             if meta.scenario_text is not None:
                 name = meta.scenario_name or "scenario.txt"
                 media = "application/toml" if name.endswith(".toml") else (
@@ -435,14 +421,8 @@ class McapSink:
                 self._write_pending()
                 self._write_cloud_tail()
                 self._writer.close_chunk()  # the status record after the last samples
-                self._writer.add_metadata("towline.status", {
-                    "reason": status.reason, "message": status.message,
-                    "t_end": repr(float(status.t_end)), "n_samples": str(int(status.n_samples)),
-                    "n_logged": str(self.n_written),
-                    "tension_scale_N": repr(float(self.tension_scale or float("nan"))),
-                    **({"legs": json.dumps(status.legs, allow_nan=False, default=str)}
-                       if status.legs is not None else {}),
-                })
+                self._writer.add_metadata("towline.status", status_metadata(
+                    status, n_logged=self.n_written, tension_scale=self.tension_scale))
                 try:
                     self._writer.finish()
                 except OSError as e:
@@ -457,6 +437,39 @@ class McapSink:
                     self._file.close()
                 except OSError:  # a full disk: already reported by the write that failed
                     pass
+
+
+def run_metadata(meta: RunMeta) -> dict[str, str]:
+    """The ``towline.run`` metadata of a log (string values; logs/mcap_reader.py reads it
+    back; the .rrd holds the same in its ``towline/run`` document)."""
+    return {
+        "format_version": FORMAT_VERSION,
+        "version": meta.version,
+        "n_nodes": str(int(meta.n_nodes)),
+        "scenario": _dumps(meta.scenario),
+        "model_options": _dumps(meta.model_options),
+        "solver": _dumps(meta.solver),
+        "legs": _dumps(meta.legs),
+        "scenario_name": meta.scenario_name or "",
+        "steady_overlay": _dumps(None if meta.steady_overlay is None
+                                 else np.asarray(meta.steady_overlay, float)),
+        "frames": "inertial 'world': x, y up, z (lumped/stream.py); 'map' is z-up for "
+                  "viewers; 'vehicle': x forward, y up, z starboard",
+    }
+
+
+def status_metadata(status: RunStatus, *, n_logged: int,
+                    tension_scale: float | None) -> dict[str, str]:
+    """The ``towline.status`` metadata of a log: how the run ended and, when it got that far,
+    the legs' reports (JSON in ``legs``); the .rrd's ``towline/status`` document is the same."""
+    return {
+        "reason": status.reason, "message": status.message,
+        "t_end": repr(float(status.t_end)), "n_samples": str(int(status.n_samples)),
+        "n_logged": str(int(n_logged)),
+        "tension_scale_N": repr(float(tension_scale or float("nan"))),
+        **({"legs": json.dumps(status.legs, allow_nan=False, default=str)}
+           if status.legs is not None else {}),
+    }
 
 
 def _message_record(channel: int, log_time: int, data: bytes) -> bytes:
