@@ -11,7 +11,7 @@ current turn centre, top and body tension, lag, cable angle, the convergence mea
   ``description``; the table's metadata holds ``towline.units`` (JSON: name -> unit).
 
     from towline.logs.export import log_columns, select, write_csv
-    cols = log_columns("runs/fig5-....mcap")          # a finished or an unfinished log
+    cols = log_columns("runs/fig5-....mcap")          # .mcap or .rrd, finished or not
     write_csv("out.csv", select(cols, every=5.0, t_from=0.0, t_to=3000.0))
 """
 
@@ -21,6 +21,7 @@ import csv
 import json
 import math
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping
 
@@ -28,7 +29,7 @@ import numpy as np
 
 from towline.errors import InputError
 from towline.lumped.series import COLUMNS, derive
-from towline.lumped.stream import SampleBlock
+from towline.lumped.stream import RunMeta, SampleBlock
 from towline.units import SI_UNIT
 
 from .errors import LogError
@@ -44,23 +45,47 @@ def columns(block: SampleBlock) -> dict[str, np.ndarray]:
     return derive(block)
 
 
-def log_columns(path: str | os.PathLike) -> dict[str, np.ndarray]:
-    """The export columns of a towline log: an .mcap (finished or cut short:
-    logs/mcap_reader.py recovers every complete chunk), or an .rrd through the .mcap written
-    beside it (every run writes both; the .rrd's plots hold fewer quantities)."""
-    from .mcap_reader import read_mcap
+@dataclass(frozen=True)
+class LogHistory:
+    """A log's time history and what its figures need: the export columns, the run's facts,
+    the legs' reports (None for an unfinished log) and, for an unfinished log, one line on
+    what was recovered."""
 
+    path: Path
+    columns: dict[str, np.ndarray]
+    meta: RunMeta | None
+    reports: list | None
+    finished: bool
+    recovery_note: str
+
+
+def read_history(path: str | os.PathLike) -> LogHistory:
+    """The history of a towline log: an .mcap (finished or cut short: logs/mcap_reader.py
+    recovers every complete chunk) or an .rrd on its own (logs/rrd_reader.py; the same columns
+    and numbers).  LogError (one line) for a log without samples."""
     p = Path(path)
     if p.suffix == ".rrd":
-        m = p.with_suffix(".mcap")
-        if not m.exists():
-            raise InputError("log", str(p), f"an .mcap log, or an .rrd with its .mcap beside "
-                                            f"it ({m.name} is missing)")
-        p = m
-    c = read_mcap(p)
-    if c.block is None:
+        from .rrd_reader import read_rrd
+
+        r = read_rrd(p)
+        cols, meta, status, finished, note = (r.columns, r.meta, r.status, r.finished,
+                                              r.recovery_note())
+    else:
+        from .mcap_reader import read_mcap
+
+        c = read_mcap(p)
+        cols = None if c.block is None else columns(c.block)
+        meta, status, finished, note = c.meta, c.status, c.finished, c.recovery_note()
+    if cols is None:
         raise LogError(f"{p} holds no samples")
-    return columns(c.block)
+    reports = json.loads((status or {}).get("legs", "null") or "null")
+    return LogHistory(path=p, columns=cols, meta=meta, reports=reports, finished=finished,
+                      recovery_note=note)
+
+
+def log_columns(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """The export columns of a towline log (.mcap or .rrd, finished or not; read_history)."""
+    return read_history(path).columns
 
 
 def select(cols: Mapping[str, np.ndarray], *, every: float | None = None,

@@ -21,7 +21,21 @@ Entities (timeline ``sim_time``, a duration in s):
                          (RunMeta.steady_overlay); it rides with the vehicle in the inertial view
   plots/body, plots/tension, plots/convergence, plots/vehicle
                          Scalars, one series per scalar of a row (see PLOTS): body radius,
-                         depth, lag angle; top tension; convergence; vehicle x, y, z, heading
+                         depth, lag angle; top and body tension; convergence; vehicle x, y, z,
+                         heading
+  towline/run, towline/status  static TextDocuments holding JSON: the run's facts (RunMeta,
+                         as the MCAP's ``towline.run`` metadata, with the scenario text) at
+                         open, its end (RunStatus with the legs' reports, as ``towline.status``)
+                         at close; ``towline/run``'s ``rrd_history`` names what HISTORY holds
+
+What `towline export` and `towline plot` read (logs/rrd_reader.py): every sample's
+lumped/series.py INPUTS, float64 (Rerun's Scalars are float64; its positions float32, so the
+inputs are not taken from them): the plots' rows hold the vehicle position, body depth and
+radius, top and body tension and the convergence measure; the rest (HISTORY: t, leg, the
+vehicle's horizontal velocity and heading, the body position, the lag and cable angles) rides on
+the ``world/body`` rows as one more component, ``towline:history`` (one list of float64 a row),
+which the viewer does not draw.  The export of an .rrd alone is then the export of the .mcap of
+the same run, number for number.
 
 The vehicle-frame view is a Spatial3DView whose origin is ``world/vehicle_frame``: Rerun shows
 every entity of a view relative to its origin's frame through the transform tree, so the world
@@ -39,12 +53,14 @@ thread encodes (Arrow IPC, LZ4: not configurable for file sinks) and writes them
 from __future__ import annotations
 
 import functools
+import json
 import os
 import threading
 from pathlib import Path
 
 import numpy as np
 
+from towline.lumped.series import INPUTS, inputs
 from towline.lumped.stream import RunMeta, RunStatus, SampleBlock
 from towline.jit import njit
 
@@ -52,6 +68,7 @@ from . import schemas as S
 from ._decimate import check_interval, slot_starts
 from ._safe import WriterQueue, defer_sigint
 from .errors import LogWriteError
+from .mcap_sink import run_metadata, status_metadata
 
 TIMELINE = "sim_time"
 VEHICLE_FRAME = "world/vehicle_frame"
@@ -63,13 +80,48 @@ PLOTS = {
     "plots/body": (("body_radius", "body radius (m)", (255, 170, 0)),
                    ("body_depth", "body depth (m)", (80, 160, 255)),
                    ("lag_angle_deg", "lag angle (deg)", (100, 220, 100))),
-    "plots/tension": (("top_tension", "top tension (N)", (230, 60, 60)),),
+    "plots/tension": (("top_tension", "top tension (N)", (230, 60, 60)),
+                      ("body_tension", "body tension (N)", (190, 120, 255))),
     "plots/convergence": (("convergence", "convergence (-)", (220, 220, 220)),),
     "plots/vehicle": (("vehicle_x", "vehicle x (m)", (230, 80, 80)),
                       ("vehicle_y", "vehicle y (m)", (100, 220, 100)),
                       ("vehicle_z", "vehicle z (m)", (80, 160, 255)),
                       ("heading_deg", "vehicle heading (deg)", (240, 220, 60))),
 }
+
+#: the lumped/series.py INPUTS the plots do not hold exactly (t: sim_time is whole ns; the
+#: angles are plotted in degrees; positions are float32 elsewhere), in the order of a
+#: ``towline:history`` row on ``world/body``
+HISTORY = ("t", "leg", "vehicle_vx", "vehicle_vz", "vehicle_heading", "body_x", "body_y",
+           "body_z", "lag_angle", "cable_angle")
+HISTORY_ENTITY = "world/body"
+HISTORY_COMPONENT = "towline:history"
+#: format of what export and plot read from an .rrd (towline/run's ``rrd_history``)
+RRD_HISTORY_VERSION = 1
+
+
+RUN_DOC, STATUS_DOC = "towline/run", "towline/status"
+
+
+def run_document(meta: RunMeta) -> dict:
+    """The ``towline/run`` document: the MCAP's ``towline.run`` metadata, the scenario text
+    and the version of the history layout (``rrd_history``)."""
+    return {**run_metadata(meta), "scenario_text": meta.scenario_text,
+            "rrd_history": RRD_HISTORY_VERSION, "history": list(HISTORY)}
+
+
+def history_sources() -> dict[str, tuple[str, str, int]]:
+    """input name -> (entity, component column, index in its row) for every lumped/series.py
+    INPUTS quantity in a recording."""
+    src = {k: (HISTORY_ENTITY, HISTORY_COMPONENT, j) for j, k in enumerate(HISTORY)}
+    for ent, series in PLOTS.items():
+        for j, (key, _, _) in enumerate(series):
+            if key in INPUTS and key not in src:
+                src[key] = (ent, "Scalars:scalars", j)
+    missing = set(INPUTS) - set(src)
+    assert not missing, missing  # every input somewhere (an import-time check of the tables)
+    return {k: src[k] for k in INPUTS}
+
 
 TRAILS = {"world/body/trail": (255, 170, 0), "world/vehicle/trail": (120, 200, 255)}
 
@@ -84,6 +136,8 @@ def _series(block: SampleBlock, key: str) -> np.ndarray:
         return np.degrees(block.vehicle_heading)
     if key.startswith("vehicle_"):
         return block.vehicle_pos[:, "xyz".index(key[-1])]
+    if key == "body_tension":
+        return block.tension[:, 0]
     return np.asarray(getattr(block, key), dtype=float)
 
 
@@ -233,16 +287,20 @@ def color_table(scale_n: float) -> np.ndarray:
     return (rgba[:, 0] << 24) | (rgba[:, 1] << 16) | (rgba[:, 2] << 8) | rgba[:, 3]
 
 
-def body_and_frame_sends(block: SampleBlock, t) -> list:
+def body_and_frame_sends(block: SampleBlock, t, *, history: bool = False) -> list:
     """(entity, time column, component columns) of the body point and the vehicle frame's
-    transform at every sample of ``block`` (``t``: its sim_time column)."""
+    transform at every sample of ``block`` (``t``: its sim_time column); with ``history``,
+    the body rows carry the ``towline:history`` component too (the .rrd file, not the live
+    view)."""
     import rerun as rr
 
     k = len(block)
     pos3 = rr.components.Position3DBatch._ARROW_DATATYPE
+    body = [_Col(rr.Points3D.descriptor_positions(), _rows(_vec(block.r[:, 0], pos3), k, 1))]
+    if history:
+        body.append(history_column(block))
     return [
-        ("world/body", t, [_Col(rr.Points3D.descriptor_positions(),
-                                _rows(_vec(block.r[:, 0], pos3), k, 1))]),
+        (HISTORY_ENTITY, t, body),
         (VEHICLE_FRAME, t, [
             _Col(rr.Transform3D.descriptor_translation(), _rows(_vec(
                 block.vehicle_pos, rr.components.Translation3DBatch._ARROW_DATATYPE), k, 1)),
@@ -250,6 +308,19 @@ def body_and_frame_sends(block: SampleBlock, t) -> list:
                 vehicle_quaternion(block.vehicle_heading),
                 rr.components.RotationQuatBatch._ARROW_DATATYPE), k, 1))]),
     ]
+
+
+def history_column(block: SampleBlock) -> _Col:
+    """The ``towline:history`` component of ``block``'s world/body rows (HISTORY, float64)."""
+    import rerun as rr
+
+    x = inputs(block)
+    k = len(block)
+    vals = np.empty((k, len(HISTORY)))
+    for j, key in enumerate(HISTORY):
+        vals[:, j] = x[key]
+    return _Col(rr.ComponentDescriptor(HISTORY_COMPONENT),
+                _rows(_values(vals.reshape(-1)), k, len(HISTORY)))
 
 
 def plot_sends(block: SampleBlock, t) -> list:
@@ -336,7 +407,7 @@ def blueprint():
 
     plots = rrb.Vertical(
         rrb.TimeSeriesView(origin="plots/body", name="Body: radius, depth (m), lag (deg)"),
-        rrb.TimeSeriesView(origin="plots/tension", name="Top tension (N)"),
+        rrb.TimeSeriesView(origin="plots/tension", name="Top and body tension (N)"),
         rrb.TimeSeriesView(origin="plots/convergence", name="Convergence"),
         rrb.TimeSeriesView(origin="plots/vehicle", name="Vehicle x, y, z (m), heading (deg)"),
     )
@@ -387,14 +458,19 @@ class RerunSink:
     cable_interval_s: when > 0, the cable strips (most of the recording's bytes and of its
     cost) go out only at the first sample of each slot of this much simulation time (s), i.e.
     when floor(t / cable_interval_s) changes, and at the last sample; 0 = every sample.
-    Everything else (the body point, the vehicle frame, the plots) has every sample."""
+    Everything else (the body point, the vehicle frame, the plots) has every sample.
+
+    history: log the ``towline:history`` component (HISTORY) that `towline export` and
+    `towline plot` read; False only gives the recording as it was before (the reference of
+    benchmarks/bench_rrd_sink.py), which those commands refuse."""
 
     def __init__(self, path: str | os.PathLike, *, flush_interval_s: float = 2.0,
                  tension_scale: float | None = None, trail_interval_s: float = 1.0,
                  trail_every: int = 20, trail_points: int = 500, application_id: str = "towline",
                  recording_id: str | None = None, buffer_samples: int = 2000,
-                 cable_interval_s: float = 0.0, threaded: bool = True):
+                 cable_interval_s: float = 0.0, threaded: bool = True, history: bool = True):
         self.path = Path(path)
+        self.history = bool(history)
         self.flush_interval_s = float(flush_interval_s)
         self.tension_scale = tension_scale
         self.cable_interval_s = check_interval(cable_interval_s, "cable_interval_s")
@@ -431,6 +507,7 @@ class RerunSink:
             rec.save(self.path, default_blueprint=blueprint())
             self._rec = rec
             log_static(rec, meta)
+            rec.log(RUN_DOC, rr.TextDocument(json.dumps(run_document(meta))), static=True)
             rec.flush()
             self._q.start(self.flush_interval_s, self._send_pending, self.flush,
                           "towline-rrd-writer")
@@ -473,7 +550,7 @@ class RerunSink:
         sends = []
         if sel is None or len(sel):
             sends.append(self._cable_send(block, sel, t))
-        sends += body_and_frame_sends(block, t) + plot_sends(block, t)
+        sends += body_and_frame_sends(block, t, history=self.history) + plot_sends(block, t)
         tail = None
         if sel is not None and (len(sel) == 0 or sel[-1] != k - 1):
             tail = _take(block, [k - 1])
@@ -567,6 +644,9 @@ class RerunSink:
                 rec.log("run_status", rr.TextDocument(
                     f"run ended: {status.reason}\n{status.message}\n"
                     f"t_end = {status.t_end:g} s, {status.n_samples} samples"), static=True)
+                rec.log(STATUS_DOC, rr.TextDocument(json.dumps(status_metadata(
+                    status, n_logged=self.n_written, tension_scale=self.tension_scale))),
+                    static=True)
                 # a run that failed (often: a full disk) or a writer that stopped answering gets
                 # a short wait, not a minute's
                 bad = self._flush_failed is not None or status.reason == "error"

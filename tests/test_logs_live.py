@@ -16,6 +16,7 @@ from mcap.reader import make_reader
 
 from towline.cli import main
 from towline.logs.live_sink import LiveSink, free_port, grpc_url, reachable
+from towline.logs.rerun_sink import RUN_DOC, STATUS_DOC
 from towline.lumped.stream import SampleBlock
 
 from _logs_helpers import SMALL_SCENARIO, VENV_BIN, quiet_env
@@ -92,6 +93,10 @@ def _settled(path, quiet_s=1.0, max_s=20.0):
         time.sleep(0.05)
 
 
+#: what only the .rrd file holds: the documents `towline export` and `towline plot` read
+FILE_ONLY = {"/" + RUN_DOC, "/" + STATUS_DOC}
+
+
 def _rrd_rows(path):
     """entity -> {component column: list of rows (Python values)} of the recording in time
     order, without row ids (they carry the wall clock); and the blueprint's views."""
@@ -156,9 +161,12 @@ def test_connect_streams_the_rrds_entities_and_the_files_are_unchanged(scen, tmp
     rows_live, views_live = _rrd_rows(tmp_path / "live.rrd")
     assert rows_plain == rows_live and views_plain == views_live
 
-    # the live view: the .rrd's entities and views; the plots complete; the newest state
+    # the live view: the .rrd's entities and views (but the documents and the history only
+    # `towline export` and `towline plot` read); the plots complete; the newest state
     got, views = _rrd_rows(receiver.path)
-    assert set(got) == set(rows_live)
+    assert set(got) == set(rows_live) - FILE_ONLY
+    assert "towline:history" in rows_live["/world/body"]
+    assert "towline:history" not in got["/world/body"]
     assert views == views_live and len(views) == 6
     n = len(rows_live["/plots/body"]["Scalars:scalars"])
     assert n == 301  # 0 .. 30 s every 0.1 s
@@ -313,7 +321,7 @@ def test_live_spawns_a_viewer_on_loopback_and_streams_to_it(scen, tmp_path, monk
                 proc.wait(timeout=20)
     got, views = _rrd_rows(received)
     rows, views_file = _rrd_rows(tmp_path / "run.rrd")
-    assert set(got) == set(rows) and views == views_file
+    assert set(got) == set(rows) - FILE_ONLY and views == views_file
     assert got["/plots/body"]["Scalars:scalars"] == rows["/plots/body"]["Scalars:scalars"]
 
 

@@ -7,7 +7,8 @@ import pytest
 from rerun.chunk import RrdReader
 
 from towline.logs import schemas as S
-from towline.logs.rerun_sink import PLOTS, RerunSink, to_vehicle_frame, vehicle_quaternion
+from towline.logs.rerun_sink import (HISTORY, HISTORY_COMPONENT, PLOTS, RerunSink,
+                                     to_vehicle_frame, vehicle_quaternion)
 from towline.logs.synthetic import synthetic_blocks, synthetic_meta
 from towline.lumped.stream import RunStatus, SampleBlock, concat_blocks
 from towline.errors import InputError
@@ -107,6 +108,27 @@ def test_entities_and_row_counts(rrd):
     assert len(cols[("/world/vehicle/trail", "LineStrips3D:strips")]) == n_trail
     assert len(cols[("/run_info", "TextDocument:text")]) == 1
     assert "finished" in cols[("/run_status", "TextDocument:text")][0][0]
+    hist = cols[("/world/body", HISTORY_COMPONENT)]
+    assert len(hist) == N_SAMPLES and {len(r) for r in hist} == {len(HISTORY)}
+    assert len(cols[("/towline/run", "TextDocument:text")]) == 1  # static documents
+    assert len(cols[("/towline/status", "TextDocument:text")]) == 1
+
+
+def test_history_reads_back_as_the_blocks_export_columns(rrd):
+    # float64 all the way (Rerun's Scalars and the towline:history list): bit for bit
+    from towline.logs.rrd_reader import read_rrd
+    from towline.lumped.series import derive
+
+    path, ref = rrd
+    r = read_rrd(path)
+    want = derive(ref)
+    assert r.finished and set(r.columns) == set(want)
+    for k, v in want.items():
+        np.testing.assert_array_equal(r.columns[k], v, err_msg=k)
+        assert r.columns[k].dtype == v.dtype, k
+    hist = np.array(_columns(path)[("/world/body", HISTORY_COMPONENT)])
+    np.testing.assert_array_equal(hist[:, HISTORY.index("body_x")], ref.r[:, 0, 0])
+    np.testing.assert_array_equal(hist[:, HISTORY.index("t")], ref.t)
 
 
 def test_blueprint_views_the_cable_from_the_vehicle_frame(rrd):

@@ -220,17 +220,139 @@ def test_headers_describe_the_case_run_not_the_preset_text(capsys):
     assert "8 kn" in line and "1000 ft port turn" in line and "6000 ft" in line
 
 
-def test_export_of_an_rrd_goes_through_its_mcap(run, tmp_path, capsys):
-    out = tmp_path / "r.csv"
-    assert main(["export", str(run["prefix"].with_suffix(".rrd")), "--csv", str(out)]) == 0
-    assert out.read_text() == run["csv"].read_text()
-    lone = tmp_path / "lone.rrd"
+def _lone_rrd(run, tmp_path, name="lone"):
+    """The run's .rrd copied into a folder of its own: no .mcap beside it."""
+    d = tmp_path / name
+    d.mkdir()
+    lone = d / f"{name}.rrd"
     lone.write_bytes(run["prefix"].with_suffix(".rrd").read_bytes())
+    assert not lone.with_suffix(".mcap").exists()
+    return lone
+
+
+def test_export_of_an_rrd_alone_equals_the_mcap_export(run, tmp_path, capsys):
+    # Rerun's Scalars are float64 and the history is logged as float64: bit for bit, not to
+    # float32 precision
+    lone = _lone_rrd(run, tmp_path)
+    out = tmp_path / "r.csv"
+    assert main(["export", str(lone), "--csv", str(out)]) == 0
+    assert out.read_text() == run["csv"].read_text()
+    pq_out = tmp_path / "r.parquet"
+    assert main(["export", str(lone), "--parquet", str(pq_out), "--every", "2s",
+                 "--from", "3s"]) == 0
+    import pyarrow.parquet as pq
+
+    from towline.logs.export import select
+
+    _, ref = _mcap_cols(run["prefix"].with_suffix(".mcap"))
+    want = select(ref, every=2.0, t_from=3.0)
+    tab = pq.read_table(pq_out)
+    for k in want:
+        np.testing.assert_array_equal(tab.column(k).to_numpy(), want[k], err_msg=k)
+    # the plot's inputs beside the columns: the run's facts and the legs' reports
+    from towline.logs.export import read_history
+
+    h, m = read_history(lone), read_history(run["prefix"].with_suffix(".mcap"))
+    assert h.finished and h.reports == m.reports and h.reports
+    assert h.meta.legs == m.meta.legs and h.meta.solver == m.meta.solver
+    assert h.meta.scenario == m.meta.scenario and h.meta.n_nodes == m.meta.n_nodes
+    assert h.meta.scenario_text == m.meta.scenario_text
+
+
+def test_plot_of_an_rrd_alone_writes_the_figures(run, tmp_path, capsys):
+    from towline.history_cli import run_title
+    from towline.logs.export import read_history
+    from towline.units import OutputUnits
+
+    lone = _lone_rrd(run, tmp_path)
     capsys.readouterr()
-    assert main(["export", str(lone), "--csv", str(tmp_path / "n.csv")]) == 2
+    assert main(["plot", str(lone)]) == 0
+    assert capsys.readouterr().err == ""  # a finished recording: no warning
+    h, w, _ = _png_size(lone.parent / "lone-history.png")
+    assert w >= 11 * 150 and h >= 11 * 150
+    assert (lone.parent / "lone-plan.png").stat().st_size > 0
+    # the title names the case and its settings as the .mcap's does
+    a, b = read_history(lone), read_history(run["prefix"].with_suffix(".mcap"))
+    ou = OutputUnits()
+    assert run_title(a.meta, a.reports, ou) == run_title(b.meta, b.reports, ou)
+    assert "segments" in run_title(a.meta, a.reports, ou)
+
+
+def test_unfinished_rrd_alone_exports_and_plots_what_it_holds(run, tmp_path, capsys):
+    # a recording cut short mid-file (a killed run), from many small sends: the samples up to
+    # the cut, equal to the first rows of the finished run's export
+    from towline.logs.export import read_csv
+    from towline.logs.rerun_sink import RerunSink
+    from towline.lumped.model import options_from_section
+    from towline.lumped.path import path_from_section
+    from towline.lumped.simulate import Simulation
+    from towline.scenario import build_system, load_toml
+
+    sc = build_system(load_toml(run["dir"] / "small.toml")[0])
+    legs, start = path_from_section(sc.sections["path"], sc.system.tow)
+    sim = Simulation(sc.system, legs, options_from_section(sc.sections["lumped"]), start=start)
+    full = tmp_path / "full.rrd"
+    sim.run([RerunSink(full, buffer_samples=5, threaded=False)])
+    src = full.read_bytes()
+    cut = tmp_path / "cut.rrd"
+    cut.write_bytes(src[: len(src) // 2])
+    assert main(["export", str(cut), "--csv", str(tmp_path / "cut.csv")]) == 0
+    got, _ = read_csv(tmp_path / "cut.csv")
+    ref, _ = read_csv(run["csv"])
+    n = len(got["t"])
+    assert 10 <= n < len(ref["t"]) - 10
+    for k in ref:
+        np.testing.assert_array_equal(got[k], ref[k][:n], err_msg=k)
+    capsys.readouterr()
+    assert main(["plot", str(cut), "--out", str(tmp_path / "f"), "--format", "svg"]) == 0
     err = capsys.readouterr().err
-    assert "lone.mcap is missing" in err and len(err.strip().splitlines()) == 1
-    assert not (tmp_path / "n.csv").exists()
+    assert "was not finished" in err and f"recovered {n} samples" in err
+    assert (tmp_path / "f" / "cut-history.svg").stat().st_size > 0
+
+
+def _old_rrd(path, blocks, meta):
+    """A recording as towline wrote it before the history was logged: the old plots (no body
+    tension), no towline:history component, no towline/run document."""
+    import rerun as rr
+
+    from towline.logs import rerun_sink as R
+
+    old_plots = {**R.PLOTS, "plots/tension": R.PLOTS["plots/tension"][:1]}
+    rec = rr.RecordingStream("towline")
+    rec.save(path, default_blueprint=R.blueprint())
+    R.log_static(rec, meta)
+    saved = R.PLOTS
+    R.PLOTS = old_plots
+    try:
+        for b in blocks:
+            t = R._time(b.t)
+            for ent, tt, cols in R.body_and_frame_sends(b, t) + R.plot_sends(b, t):
+                rec.send_columns(ent, indexes=[R._TimeIndex(tt)], columns=cols)
+    finally:
+        R.PLOTS = saved
+    rec.flush()
+    rec.disconnect()
+
+
+@pytest.mark.parametrize("beside", [False, True])
+def test_older_rrd_is_one_line_naming_what_it_lacks(tmp_path, capsys, beside):
+    from towline.logs.synthetic import synthetic_blocks, synthetic_meta
+
+    old = tmp_path / "old.rrd"
+    _old_rrd(old, list(synthetic_blocks(n_samples=30, block_size=10, n_nodes=6)),
+             synthetic_meta(6))
+    if beside:
+        (tmp_path / "old.mcap").write_bytes(b"")
+    for argv in (["export", str(old), "--csv", str(tmp_path / "n.csv")],
+                 ["plot", str(old), "--out", str(tmp_path / "f")]):
+        capsys.readouterr()
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+        assert "older towline" in err and "body_tension" in err and "cable_angle" in err
+        assert ("the .mcap beside it has them: towline export old.mcap" in err) == beside
+        assert "old.mcap" in err
+    assert not (tmp_path / "n.csv").exists() and not (tmp_path / "f").exists()
 
 
 def test_fixed_leg_on_the_third_whirl_ends_measured_against_that_root():

@@ -18,8 +18,8 @@ from towline.errors import InputError
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "export", help="a log's time history as CSV or Parquet (units in the header)",
-        description="Write the time history of a towline log (.mcap, or an .rrd with its .mcap "
-                    "beside it; unfinished logs too) as CSV or Parquet: t, leg, vehicle "
+        description="Write the time history of a towline log (.mcap or .rrd, each on its "
+                    "own; unfinished logs too) as CSV or Parquet: t, leg, vehicle "
                     "position/speed/heading, body position (inertial and vehicle frame), "
                     "depth, layback, lateral offset, radius about the current turn centre "
                     "(empty on straight legs), top tension (at the vehicle), body tension, "
@@ -112,31 +112,21 @@ def _units(args, meta) -> Any:
 
 
 def _plot(args) -> int:
-    import json
-
-    from towline.logs.export import columns
-    from towline.logs.mcap_reader import read_mcap
+    from towline.logs.export import read_history
     from towline.logs.plots import write_figures
 
     src = Path(args.file)
-    mc = src.with_suffix(".mcap") if src.suffix == ".rrd" else src
-    if src.suffix == ".rrd" and not mc.exists():
-        raise InputError("log", str(src), f"an .mcap log, or an .rrd with its .mcap beside "
-                                          f"it ({mc.name} is missing)")
-    c = read_mcap(mc)
-    if c.block is None:
-        raise InputError("log", str(src), "a log with samples")
-    if not c.finished:
-        print(f"warning: {c.recovery_note()}", file=sys.stderr)
-    out = Path(args.out) if args.out else mc.parent
+    out = Path(args.out) if args.out else src.parent
     if out.exists() and not out.is_dir():
         raise InputError("--out", str(out), "a folder")
-    reports = json.loads((c.status or {}).get("legs", "null") or "null")
-    ou = _units(args, c.meta)
-    meta_legs = c.meta.legs if c.meta is not None else []
-    title = run_title(c.meta, reports, ou) if c.meta is not None else mc.stem
-    paths = write_figures(out, mc.stem, columns(c.block), legs_meta=meta_legs,
-                          reports=reports, title=title, fmt=args.plot_format, units=ou)
+    h = read_history(src)
+    if not h.finished:
+        print(f"warning: {h.recovery_note}", file=sys.stderr)
+    ou = _units(args, h.meta)
+    meta_legs = h.meta.legs if h.meta is not None else []
+    title = run_title(h.meta, h.reports, ou) if h.meta is not None else src.stem
+    paths = write_figures(out, src.stem, h.columns, legs_meta=meta_legs, reports=h.reports,
+                          title=title, fmt=args.plot_format, units=ou)
     print("wrote " + ", ".join(str(p) for p in paths))
     return 0
 
