@@ -63,9 +63,10 @@ def test_transient_on_dask_is_the_same_table(pool_table, tmp_path):
     assert run.table.schema.equals(pool_table.schema, check_metadata=True)
 
 
-def test_transient_follows_the_scenario_path_and_reports_metrics(tmp_path):
+def test_transient_follows_the_scenario_path_and_reports_every_legs_metrics(tmp_path):
     # a 90 deg turn (fixed duration) then 60 s straight: the study runs that path (not its
-    # own turn until converged) and its rows carry the first leg's transient metrics
+    # own turn until converged) and its rows carry each leg's transient metrics, leg1_ the
+    # turn's, leg2_ the straight leg's
     spec = {"preset": "fig9-noonan",
             "path": {"legs": [{"kind": "turn", "radius": "10ft", "angle": "90deg",
                                "transition": "2s"},
@@ -73,18 +74,45 @@ def test_transient_follows_the_scenario_path_and_reports_metrics(tmp_path):
             "study": {"name": "path", "compute": "transient",
                       "vary": {"tow.speed": ["1.5ft/s", "2ft/s"]},
                       "lumped": {"segments": 8, "EA": 1.0e5}}}
-    run = run_study(study_from_dict(spec), tmp_path / "p.parquet", workers=1, progress=False)
+    study = study_from_dict(spec)
+    assert study.n_legs == 2
+    run = run_study(study, tmp_path / "p.parquet", workers=1, progress=False)
     rows = run.table.to_pylist()
     assert [r["success"] for r in rows] == [True, True], [r["message"] for r in rows]
+    names = run.table.schema.names
+    assert "body_radius_end" not in names  # no unprefixed copy of the first leg's
+    assert run.table.schema.field("leg2_top_tension_max").metadata[b"unit"].startswith(b"N,")
     for r in rows:
         assert math.isnan(r["settling_time"])  # a fixed-duration leg does not settle
         # the first leg is the 90 deg turn at 10 ft: a body radius, inside the turn
-        assert 0 < r["body_radius_end"] < 10 * 0.3048 * 2
-        assert r["body_depth_min"] <= r["body_depth_end"] <= r["body_depth_max"]
-        assert 0 <= r["top_tension_t_max"] and r["body_slack"] in (0.0, 1.0)
-    # every extreme lies within the 90 deg leg: 2 s of ramp (half the turn rate) and the rest
-    # of the quarter circle at full rate, 1 s + pi R / (2 U)
+        assert 0 < r["leg1_body_radius_end"] < 10 * 0.3048 * 2
+        for k in (1, 2):
+            assert r[f"leg{k}_body_depth_min"] <= r[f"leg{k}_body_depth_end"] <= \
+                r[f"leg{k}_body_depth_max"]
+            assert 0 <= r[f"leg{k}_top_tension_t_max"] and r[f"leg{k}_body_slack"] in (0., 1.)
+        # the second leg is straight: no radius about a turn centre; its times within 60 s
+        assert math.isnan(r["leg2_body_radius_end"]) and math.isnan(r["leg2_body_radius_max"])
+        for q in ("body_depth", "top_tension", "layback"):
+            assert 0 <= r[f"leg2_{q}_t_max"] <= 60.0 + 1e-9
+            assert 0 <= r[f"leg2_{q}_t_min"] <= 60.0 + 1e-9
+    # every extreme of leg 1 lies within the 90 deg leg: 2 s of ramp (half the turn rate) and
+    # the rest of the quarter circle at full rate, 1 s + pi R / (2 U)
     for r, u in zip(rows, (1.5, 2.0)):
         dur = 1.0 + math.pi * 10.0 / (2.0 * u)
         for q in ("body_depth", "top_tension", "body_radius"):
-            assert r[f"{q}_t_max"] <= dur + 1e-9 and r[f"{q}_t_min"] <= dur + 1e-9
+            assert r[f"leg1_{q}_t_max"] <= dur + 1e-9 and r[f"leg1_{q}_t_min"] <= dur + 1e-9
+    # the columns are the legs' own metrics (the simulation of the first case, run directly)
+    from towline.lumped.model import options_from_section
+    from towline.lumped.simulate import Simulation
+    from towline.scenario import build_system
+    from towline.study.cases import transient_legs
+
+    sc = build_system(study.case_raw(study.cases()[0]))
+    legs, start, root = transient_legs(sc)
+    res = Simulation(sc.system, legs, options_from_section(spec["study"]["lumped"]),
+                     start=start, root=root, compare=False).run(keep_samples=False)
+    for k, lg in enumerate(res.legs, start=1):
+        m = lg.metrics
+        assert rows[0][f"leg{k}_top_tension_max"] == m.quantities["top_tension"].max
+        assert rows[0][f"leg{k}_body_depth_end"] == m.quantities["body_depth"].end
+        assert rows[0][f"leg{k}_layback_t_min"] == m.quantities["layback"].t_min - m.t_start

@@ -21,9 +21,10 @@ steady     The continuum steady turn (steady.solver.solve, options from [study.s
 transient  The lumped-mass simulation (lumped.simulate.Simulation) along the scenario's
            [path] if it has one, else the turn entry (one leg until converged): the first
            leg's settled body radius, depth, top tension, lag angle, the settling time from
-           the rudder order, and its transient metrics (lumped/metrics.py LegMetrics.columns:
-           end state, extremes and their times from the leg start, overshoot, settling time
-           into the [lumped] settle_band).
+           the rudder order, and every leg's transient metrics, prefixed ``leg<k>_`` (k = 1 for
+           the first leg; lumped/metrics.py LegMetrics.columns: end state, extremes and their
+           times from the leg start, overshoot, settling time into the [lumped] settle_band).
+           The number of legs is the study's (Study.n_legs); a leg not reached is NaN.
 both       steady and transient, and the relative differences of radius and depth.
 """
 
@@ -59,7 +60,8 @@ TRANSIENT_COLUMNS = {
     "transient_lag_angle": ("float", "rad, settled lag angle"),
     "settling_time": ("float", "s, time from the start of the turn to convergence"),
 }
-def _metric_columns() -> dict[str, tuple[str, str]]:
+def _metric_columns(n_legs: int) -> dict[str, tuple[str, str]]:
+    """``leg<k>_<quantity>_<field>`` and ``leg<k>_body_slack`` for legs k = 1 .. n_legs."""
     from towline.lumped.metrics import COLUMN_FIELDS, KINDS
     from towline.units import SI_UNIT
 
@@ -69,29 +71,35 @@ def _metric_columns() -> dict[str, tuple[str, str]]:
             "settle_time": "settling time into the settle band",
             "end_minus_steady": "end - steady state"}
     out = {}
-    for q, kind in KINDS.items():
-        for f in COLUMN_FIELDS:
-            unit = ("s" if f in ("t_max", "t_min", "settle_time") else
-                    "%" if f == "overshoot_percent" else SI_UNIT[kind])
-            out[f"{q}_{f}"] = ("float", f"{unit}, {q} {what[f]} (first leg; times from its "
-                                        "start)")
-    out["body_slack"] = ("float", "-, 1 if the body-end segment went slack on the first leg")
+    for k in range(1, n_legs + 1):
+        for q, kind in KINDS.items():
+            for f in COLUMN_FIELDS:
+                unit = ("s" if f in ("t_max", "t_min", "settle_time") else
+                        "%" if f == "overshoot_percent" else SI_UNIT[kind])
+                out[f"{leg_prefix(k - 1)}{q}_{f}"] = (
+                    "float", f"{unit}, {q} {what[f]} (leg {k}; times from its start)")
+        out[f"{leg_prefix(k - 1)}body_slack"] = (
+            "float", f"-, 1 if the body-end segment went slack on leg {k}")
     return out
 
 
-TRANSIENT_COLUMNS.update(_metric_columns())
+def leg_prefix(i: int) -> str:
+    """The column prefix of the metrics of leg index i (0-based): ``leg<i+1>_``."""
+    return f"leg{i + 1}_"
+
 
 BOTH_EXTRA = {
     "radius_difference": ("float", "-, (transient - steady) / steady body radius"),
     "depth_difference": ("float", "-, (transient - steady) / steady depth"),
 }
 
-COLUMNS: dict[str, dict[str, tuple[str, str]]] = {
-    "describe": DESCRIBE_COLUMNS,
-    "steady": STEADY_COLUMNS,
-    "transient": TRANSIENT_COLUMNS,
-    "both": {**STEADY_COLUMNS, **TRANSIENT_COLUMNS, **BOTH_EXTRA},
-}
+def output_columns(compute: str, n_legs: int = 1) -> dict[str, tuple[str, str]]:
+    """The output columns of a kind; a transient's metrics for ``n_legs`` legs."""
+    transient_cols = {**TRANSIENT_COLUMNS, **_metric_columns(n_legs)}
+    return {"describe": DESCRIBE_COLUMNS, "steady": STEADY_COLUMNS,
+            "transient": transient_cols,
+            "both": {**STEADY_COLUMNS, **transient_cols, **BOTH_EXTRA}}[compute]
+
 
 
 class CaseFailed(Exception):
@@ -150,19 +158,10 @@ def transient(scenario, options: dict[str, dict[str, Any]]) -> dict[str, Any]:
     tow runs its straight leg until converged.  Not settling (max_time, blow-up) is a failed
     case with the simulator's message."""
     from towline.lumped.model import options_from_section
-    from towline.lumped.path import Leg, path_from_section
     from towline.lumped.simulate import Simulation
 
     system = scenario.system
-    tow = system.tow
-    start, root = "straight", None
-    if scenario.sections.get("path"):
-        psec = dict(scenario.sections["path"])
-        root = psec.pop("root", None)
-        legs, start = path_from_section(psec, tow)
-    else:
-        legs = [Leg(kind="straight", until="converged") if tow.straight else
-                Leg(kind="turn", radius=tow.turn_radius, direction=tow.turn, until="converged")]
+    legs, start, root = transient_legs(scenario)
     sim = Simulation(system, legs, options_from_section(options.get("lumped") or {}),
                      start=start, root=root, compare=False)
     res = sim.run(keep_samples=False)
@@ -173,12 +172,29 @@ def transient(scenario, options: dict[str, dict[str, Any]]) -> dict[str, Any]:
            "transient_top_tension": float(st.get("top_tension", math.nan)),
            "transient_lag_angle": float(st.get("lag_angle", math.nan)),
            "settling_time": float(lr.settle_time)}
-    if lr.metrics is not None:
-        out.update(lr.metrics.columns())
+    for i, lg in enumerate(res.legs):
+        if lg.metrics is not None:
+            out.update(lg.metrics.columns(prefix=leg_prefix(i)))
     if res.status.reason == "blowup" or any(lg.open_ended and not lg.converged
                                             for lg in res.legs):
         raise CaseFailed(f"did not settle ({res.status.reason}): {res.status.message}", out)
     return out
+
+
+def transient_legs(scenario):
+    """(legs, start, root) a transient case runs: the scenario's [path] if it has one, else
+    the tow's turn entry (or its straight tow), one leg until converged."""
+    from towline.lumped.path import Leg, path_from_section
+
+    tow = scenario.system.tow
+    if scenario.sections.get("path"):
+        psec = dict(scenario.sections["path"])
+        root = psec.pop("root", None)
+        legs, start = path_from_section(psec, tow)
+        return legs, start, root
+    return ([Leg(kind="straight", until="converged") if tow.straight else
+             Leg(kind="turn", radius=tow.turn_radius, direction=tow.turn, until="converged")],
+            "straight", None)
 
 
 def both(scenario, options: dict[str, dict[str, Any]]) -> dict[str, Any]:

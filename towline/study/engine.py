@@ -430,7 +430,8 @@ def columns(study: Study) -> list[tuple[str, str, str]]:
             unit = SI_UNIT.get(kind, "") if kind else "option"
             unit = unit or "-"
         cols.append((p.key, "float" if p.numeric else "str", f"input, {unit} ({p.how})"))
-    cols += [(k, t, d) for k, (t, d) in C.COLUMNS[study.compute].items()]
+    cols += [(k, t, d) for k, (t, d) in C.output_columns(study.compute,
+                                                         study.n_legs).items()]
     cols += [("success", "bool", "the case computed"), ("message", "str", "why not")]
     return cols
 

@@ -21,9 +21,10 @@ from .spec import Study
 
 
 def _outputs(study: Study, table) -> list[str]:
-    """Float output columns with at least one finite value."""
+    """Float output columns with at least one finite value (of a transient's metrics, the
+    first leg's, as the table had them before every leg's were added: one panel a column)."""
     out = []
-    for name, (typ, _) in C.COLUMNS[study.compute].items():
+    for name, (typ, _) in C.output_columns(study.compute, 1).items():
         if typ not in ("float", "int"):
             continue
         col = np.asarray(table.column(name).to_pylist(), dtype=float)

@@ -103,6 +103,23 @@ class Study:
         return [Case(i, dict(zip(keys, c))) for i, c in enumerate(combos)]
 
     @property
+    def n_legs(self) -> int:
+        """How many legs a transient case runs (study/cases.py transient_legs, on the first
+        case): the metric columns are given for each.  1 for the other kinds, or when the
+        first case's scenario does not resolve (its row says why)."""
+        if self.compute not in ("transient", "both"):
+            return 1
+        from towline.errors import TowlineError
+        from towline.scenario import build_system
+
+        from .cases import transient_legs
+
+        try:
+            return len(transient_legs(build_system(self.case_raw(self.cases()[0])))[0])
+        except TowlineError:
+            return 1
+
+    @property
     def grid_shape(self) -> tuple[int, ...] | None:
         """The shape of the full-factorial grid (None when zipped)."""
         if self.combine != "product":
