@@ -91,3 +91,38 @@ def test_a_failing_check_and_a_raising_case_are_failures(tmp_path):
     assert not r.passed and abs(r.error - 0.02) < 1e-12
     assert check("x", "q", float("nan"), 1.0, 0.01).passed is False
     assert CaseResult(rows=[r]).passed is False
+
+
+@pytest.mark.parametrize("stepper", [None, "rk4", "implicit"])
+def test_stepper_option_runs_the_time_domain_cases_with_it(tmp_path, capsys, monkeypatch,
+                                                           stepper):
+    # `towline validate --stepper X`: the cases' lumped time-domain runs use X (default: the
+    # model's default, implicit); a run that names its own stepper keeps it
+    import argparse
+
+    from towline.lumped import simulate
+    from towline.lumped.model import LumpedOptions
+    from towline.validation import cli
+    from towline.validation.common import stepper_options, time_stepper
+
+    used = []
+    real = simulate.Simulation.__init__
+
+    def spy(self, system, legs, options, *a, **kw):
+        used.append(options.stepper)
+        real(self, system, legs, options, *a, **kw)
+
+    monkeypatch.setattr(simulate.Simulation, "__init__", spy)
+    ap = argparse.ArgumentParser()
+    cli.register(ap.add_subparsers())
+    argv = ["validate", "--case", "hanging-still", "--out", str(tmp_path), "--no-progress"]
+    args = ap.parse_args(argv + (["--stepper", stepper] if stepper else []))
+    assert args.func(args) == 0
+    assert used and set(used) == {stepper or LumpedOptions().stepper}
+    head = (tmp_path / "REPORT.md").read_text().splitlines()[2]
+    assert (f"--stepper {stepper}" in head) == bool(stepper)
+    capsys.readouterr()
+    with time_stepper("rk4"):
+        assert stepper_options({"n_segments": 4})["stepper"] == "rk4"
+        assert stepper_options({"stepper": "implicit"})["stepper"] == "implicit"
+    assert "stepper" not in stepper_options({"n_segments": 4})

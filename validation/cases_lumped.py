@@ -493,6 +493,9 @@ def _transient(sysm, n, dt=None, legs=None, **opt):
     from towline.lumped.model import LumpedOptions
     from towline.lumped.simulate import Simulation
 
+    from .common import stepper_options
+
+    opt = stepper_options(opt)
     opts = LumpedOptions(n_segments=n, **opt) if dt is None else \
         LumpedOptions(n_segments=n, dt=dt, **opt)
     sim = Simulation(sysm, legs, opts, start="straight", compare=legs is None)

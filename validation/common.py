@@ -3,9 +3,35 @@
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
+
+
+#: the stepper of the cases' lumped time-domain runs that do not ask for one (None: the model's
+#: default, LumpedOptions.stepper); `towline validate --stepper` sets it for a run
+_STEPPER: list[str | None] = [None]
+
+
+@contextmanager
+def time_stepper(name: str | None):
+    """Run the cases inside with ``name`` ('rk4' or 'implicit') as the stepper of their
+    time-domain runs (runs that name their own, e.g. an RK4 time-step check or a comparison of
+    both steppers, keep theirs)."""
+    old = _STEPPER[0]
+    _STEPPER[0] = name
+    try:
+        yield
+    finally:
+        _STEPPER[0] = old
+
+
+def stepper_options(kw: dict[str, Any]) -> dict[str, Any]:
+    """``kw`` (LumpedOptions keywords) with the chosen stepper unless it names one."""
+    if _STEPPER[0] is not None and "stepper" not in kw:
+        return {**kw, "stepper": _STEPPER[0]}
+    return kw
 
 
 def plt():

@@ -7,6 +7,8 @@ from typing import Any
 
 import numpy as np
 
+from .common import stepper_options
+
 
 def run_turn(system, n: int, *, dt: float | None = None, tol: float | None = None,
              max_time: float | None = None, initial: str = "steady", start: str = "turn",
@@ -34,7 +36,7 @@ def run_turn(system, n: int, *, dt: float | None = None, tol: float | None = Non
         else:
             legs = [Leg(kind="turn", radius=tow.turn_radius, direction=tow.turn,
                         until="converged")]
-    sim = Simulation(system, legs, LumpedOptions(**kw), start=start)
+    sim = Simulation(system, legs, LumpedOptions(**stepper_options(kw)), start=start)
     return sim.run(keep_samples=keep_samples), sim
 
 

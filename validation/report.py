@@ -10,7 +10,8 @@ from pathlib import Path
 from .runner import all_rows, md_table
 
 
-def write_report(results, out: Path, *, full: bool, seconds: float) -> Path:
+def write_report(results, out: Path, *, full: bool, seconds: float,
+                 stepper: str | None = None) -> Path:
     out = Path(out)
     rows = all_rows(results)
     n_fail = sum(not r.passed for r in rows)
@@ -22,7 +23,8 @@ def write_report(results, out: Path, *, full: bool, seconds: float) -> Path:
     lines = [
         "# Towline validation report",
         "",
-        f"`towline validate{' --full' if full else ''}` (towline {__version__}, Python "
+        f"`towline validate{' --full' if full else ''}"
+        f"{f' --stepper {stepper}' if stepper else ''}` (towline {__version__}, Python "
         f"{platform.python_version()}), {_dt.date.today().isoformat()}: "
         f"{len(results)} cases, {len(rows)} checks, "
         f"**{n_case_fail} case(s) failing, {n_fail} check(s) failing**; "
