@@ -4,6 +4,9 @@ the lumped run on it against the built-in run; the lat/lon tangent plane against
 arc.
 
     python examples/track_accuracy.py
+
+Its small tow (:func:`system`, :data:`LEGS`, :func:`write_track`) is also the one
+tests/test_track.py runs.
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ LEGS = [Leg(kind="straight", duration=20.0),
 
 
 def system():
-    """tests/test_track.py's small tow: 10 m stranded cable, 5 kg body, 1 m/s."""
+    """The small tow: 10 m stranded cable, 5 kg body, 1 m/s (tests/test_track.py's too)."""
     raw = {"fluid": {"preset": "fresh_water"},
            "cable": {"length": f"{L}m", "diameter": "5mm", "mass_per_length": 0.2, "EA": 2e4,
                      "ks": 10, "lay": "right"},
@@ -35,15 +38,22 @@ def system():
     return build_system(raw).system
 
 
+def write_track(path, legs=LEGS, dt: float = 1.0, speed0: float = 1.0) -> Path:
+    """The built-in path's own positions every dt s (m, s) as a track file (t, x east,
+    y north); returns that built-in lumped/path.py Path."""
+    p = Path(legs=legs, speed0=speed0)
+    with open(path, "w") as fh:
+        fh.write("t,x,y\n")
+        for t in np.arange(0.0, p.t_end + 1e-9, dt):
+            s = p.state(t)
+            fh.write(f"{t:.17g},{s[0]:.17g},{-s[2]:.17g}\n")
+    return p
+
+
 def main() -> None:
-    builtin = Path(legs=LEGS, speed0=1.0)
     with tempfile.TemporaryDirectory() as d:
         f = FsPath(d) / "track.csv"
-        with open(f, "w") as fh:
-            fh.write("t,x,y\n")
-            for t in np.arange(0.0, builtin.t_end + 1e-9, 1.0):
-                s = builtin.state(t)
-                fh.write(f"{t:.17g},{s[0]:.17g},{-s[2]:.17g}\n")
+        builtin = write_track(f)
         ts = np.linspace(0.0, 60.0, 1201)
         a = np.array([builtin.state(t) for t in ts])
         inner = (ts > 5.0) & (ts < 55.0)

@@ -18,36 +18,17 @@ from towline.lumped.path import Leg, Path, leg_from_dict, path_from_section
 from towline.lumped.series import derive
 from towline.lumped.simulate import Simulation
 from towline.lumped.track import enu_from_latlon, read_track, smooth
-from towline.scenario import build_system
 
 REPO = FsPath(__file__).resolve().parent.parent
-L = 10.0  # m, cable length of small()
-
-
-def small():
-    """tests/test_lumped_run.py's 10 m stranded cable with a 5 kg body, 1 m/s."""
-    raw = {"fluid": {"preset": "fresh_water"},
-           "cable": {"length": f"{L}m", "diameter": "5mm", "mass_per_length": 0.2, "EA": 2e4,
-                     "ks": 10, "lay": "right"},
-           "body": {"shape": "general", "mass": 5.0, "drag_area": 0.01},
-           "tow": {"speed": 1.0, "turn_radius": 20.0, "turn": "port"}}
-    return build_system(raw).system
-
-
-BUILTIN = [Leg(kind="straight", duration=20.0),
-           Leg(kind="turn", radius=20.0, direction="port", duration=40.0, transition=10.0)]
-
-
-def write_track(path, legs=BUILTIN, dt=1.0, speed0=1.0):
-    """The built-in path's own positions every dt s as a track file (x east, y north)."""
-    p = Path(legs=legs, speed0=speed0)
-    ts = np.arange(0.0, p.t_end + 1e-9, dt)
-    with open(path, "w") as f:
-        f.write("t,x,y\n")
-        for t in ts:
-            s = p.state(t)
-            f.write(f"{t:.17g},{s[0]:.17g},{-s[2]:.17g}\n")
-    return p
+# the small tow and its built-in path: examples/track_accuracy.py's (which prints the figures
+# of docs/operations.md these tests check)
+sys.path.insert(0, str(REPO / "examples"))
+try:
+    from track_accuracy import L, write_track
+    from track_accuracy import LEGS as BUILTIN
+    from track_accuracy import system as small
+finally:
+    sys.path.pop(0)
 
 
 @pytest.mark.parametrize("stepper", ["rk4", "implicit"])
