@@ -24,16 +24,12 @@ from _logs_helpers import SMALL_SCENARIO, VENV_BIN, quiet_env
 SMALL = SMALL_SCENARIO
 
 
-@pytest.fixture(autouse=True)
-def _in_tmp(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)
+pytestmark = pytest.mark.usefixtures("in_tmp")  # tests/conftest.py
 
 
 @pytest.fixture
-def scen(tmp_path):
-    p = tmp_path / "small.toml"
-    p.write_text(SMALL)
-    return p
+def scen(scenario_file):
+    return scenario_file(SMALL)
 
 
 class Receiver:

@@ -11,17 +11,12 @@ from _scenarios import SMALL
 
 
 
-@pytest.fixture(autouse=True)
-def _in_tmp(tmp_path, monkeypatch):
-    """Runs without --out write their logs to ./runs: keep them out of the checkout."""
-    monkeypatch.chdir(tmp_path)
+pytestmark = pytest.mark.usefixtures("in_tmp")  # tests/conftest.py
 
 
 @pytest.fixture
-def scen(tmp_path):
-    p = tmp_path / "small.toml"
-    p.write_text(SMALL)
-    return p
+def scen(scenario_file):
+    return scenario_file(SMALL)
 
 
 @pytest.mark.parametrize("stepper", [["--stepper", "rk4"], ["--stepper", "implicit",
