@@ -334,6 +334,8 @@ def open_viewer(path: Path, *, no_viewer: bool = False) -> None:
 
 def rebuild_rrd(src, dst: Path, *, progress: bool = True):
     """Write the Rerun recording of a run read from MCAP (a LogContents) to ``dst``."""
+    import json
+
     import numpy as np
 
     from towline.lumped.stream import RunStatus, SampleBlock
@@ -372,8 +374,10 @@ def rebuild_rrd(src, dst: Path, *, progress: bool = True):
             sink.write(SampleBlock(**{k: getattr(b, k)[s:s + step] for k in names}))
         reason = (src.status or {}).get("reason", "finished" if src.finished else "recovered")
     finally:
+        legs = (src.status or {}).get("legs")
         sink.close(RunStatus(reason=reason, message="rebuilt from MCAP by towline replay",
-                             t_end=float(b.t[-1]), n_samples=len(b)))
+                             t_end=float(b.t[-1]), n_samples=len(b),
+                             legs=None if legs is None else json.loads(legs)))
     return dst
 
 

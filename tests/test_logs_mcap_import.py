@@ -21,7 +21,8 @@ def mcap(tmp_path_factory):
     sink.open(synthetic_meta(11))
     for b in synthetic_blocks(n_samples=40, block_size=20, n_nodes=11):
         sink.write(b)
-    sink.close(RunStatus(reason="finished", t_end=3.9, n_samples=40))
+    sink.close(RunStatus(reason="finished", t_end=3.9, n_samples=40,
+                         legs=[{"kind": "straight"}, {"kind": "turn"}]))
     return path
 
 
@@ -59,3 +60,17 @@ def test_replay_rebuilds_the_plots(mcap, tmp_path):
     cols = _columns(dst)
     for ent in ("/plots/body", "/plots/tension", "/plots/vehicle", "/plots/convergence"):
         assert "Scalars:scalars" in cols[ent], ent
+
+
+def test_replayed_rrd_exports_and_plots_as_its_mcap(mcap, tmp_path):
+    # the .rrd that towline replay rebuilds from an .mcap stands on its own too
+    import numpy as np
+
+    from towline.logs.export import read_history
+
+    dst = rebuild_rrd(read_mcap(mcap), tmp_path / "replayed.rrd", progress=False)
+    a, b = read_history(dst), read_history(mcap)
+    assert a.reports == b.reports == [{"kind": "straight"}, {"kind": "turn"}]
+    assert a.meta.legs == b.meta.legs and a.meta.scenario_text == b.meta.scenario_text
+    for k, v in b.columns.items():
+        np.testing.assert_array_equal(a.columns[k], v, err_msg=k)
