@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/bench_logs.py [--seconds 1500] [--step-seconds 300] [--repeats 3]
                                               [--display-interval 0.1] [--only-every-step]
-                                              [--full]
+                                              [--full] [--rrd-reference]
 
 The issue's limits: logging at the default output interval costs at most 10 % of the run's wall
 time, and at most 25 % when every step is logged.  Cases, all on the Fig. 5 preset (default
@@ -39,7 +39,10 @@ writer": the wall time its thread spends preparing and encoding messages, compre
 checksumming and writing, per sample, beside the simulator's time per sample.
 
 ``--full`` adds the whole default ``towline simulate`` run (turn entry until settled, then the
-exit) for both steppers.
+exit) for both steppers.  ``--rrd-reference`` adds "rrd-old", the .rrd sink without the
+``towline:history`` component `towline export`/`plot` read from an .rrd alone (the recording
+as it was before it; logs/rerun_sink.py), interleaved with the others: the .rrd's cost of that
+history is "rrd" against "rrd-old" in the same run.
 """
 
 from __future__ import annotations
@@ -66,6 +69,7 @@ from towline.lumped.simulate import Simulation  # noqa: E402
 from towline.scenario import build_system  # noqa: E402
 
 CONFIGS = ("none", "mcap", "rrd", "both")
+RRD_OLD = "rrd-old"  # --rrd-reference: the .rrd sink without towline:history
 
 
 class _Clock:
@@ -97,14 +101,18 @@ def _sinks(cfg: str, d: Path, display_interval_s: float) -> list:
                             scene_interval_s=max(10.0, display_interval_s)))
     if cfg in ("rrd", "both"):
         out.append(RerunSink(d / "r.rrd", cable_interval_s=display_interval_s))
+    if cfg == RRD_OLD:
+        out.append(RerunSink(d / "old.rrd", cable_interval_s=display_interval_s, history=False))
     return out
 
 
 def run_case(name: str, *, stepper: str = "rk4", max_time: float | None = 1500.0,
              output_interval: float | None = 1.0, every_step: bool = False, repeats: int = 3,
              n_segments: int = 40, limit: float = 10.0,
-             display_interval_s: float = DEFAULT_DISPLAY_INTERVAL_S) -> dict:
+             display_interval_s: float = DEFAULT_DISPLAY_INTERVAL_S,
+             rrd_reference: bool = False) -> dict:
     sc = build_system({"preset": "fig5"})
+    configs = CONFIGS + ((RRD_OLD,) if rrd_reference else ())
 
     def make(oi):
         kw = dict(stepper=stepper, n_segments=n_segments)
@@ -119,9 +127,9 @@ def run_case(name: str, *, stepper: str = "rk4", max_time: float | None = 1500.0
         probe = make(output_interval)
         oi = probe.dt
     make(oi).run(keep_samples=False)  # compile / load the numba cache
-    wall: dict[str, list[float]] = {c: [] for c in CONFIGS}
-    cpu: dict[str, list[float]] = {c: [] for c in CONFIGS}
-    inside: dict[str, list[float]] = {c: [] for c in CONFIGS}
+    wall: dict[str, list[float]] = {c: [] for c in configs}
+    cpu: dict[str, list[float]] = {c: [] for c in configs}
+    inside: dict[str, list[float]] = {c: [] for c in configs}
     size: dict[str, int] = {}
     io_s: list[tuple[float, int]] = []  # (seconds in the .mcap's file writes, bytes), per run
     parts: list[dict[str, float]] = []  # the MCAP writer thread's seconds by task, per run
@@ -129,7 +137,7 @@ def run_case(name: str, *, stepper: str = "rk4", max_time: float | None = 1500.0
     with tempfile.TemporaryDirectory() as d:
         d = Path(d)
         for _ in range(repeats):
-            for cfg in CONFIGS:  # interleaved, so a slow spell of the machine hits all alike
+            for cfg in configs:  # interleaved, so a slow spell of the machine hits all alike
                 sim = make(oi)
                 sinks = _sinks(cfg, d, display_interval_s)
                 clocks = [_Clock(x) for x in sinks]
@@ -142,7 +150,8 @@ def run_case(name: str, *, stepper: str = "rk4", max_time: float | None = 1500.0
                 inside[cfg].append(sum(c.seconds for c in clocks))
                 n_samples = res.status.n_samples
                 for s in sinks:
-                    size[s.path.suffix[1:]] = s.path.stat().st_size
+                    size[RRD_OLD if cfg == RRD_OLD else s.path.suffix[1:]] = \
+                        s.path.stat().st_size
                     w = getattr(s, "_writer", None)
                     if w is not None:
                         io_s.append((w.seconds["write"], w.tell))
@@ -156,7 +165,7 @@ def run_case(name: str, *, stepper: str = "rk4", max_time: float | None = 1500.0
     print(f"   without logs:      {base:8.3f} s wall  ({1e6 * base / n_samples:7.1f} us/sample)"
           f"  cpu {min(cpu['none']):7.3f} s (all threads)")
     out = {"base": base, "n": n_samples, "size": size}
-    for cfg in CONFIGS[1:]:
+    for cfg in configs[1:]:
         t = min(wall[cfg])
         # overhead: the median over repeats of the ratio to the run without logs of the same
         # repeat (paired, so a slow spell of the shared machine cancels out)
@@ -168,19 +177,19 @@ def run_case(name: str, *, stepper: str = "rk4", max_time: float | None = 1500.0
         ins_p = 100 * ins / base
         verdict = (f"   -> {'meets' if over <= limit else 'MISSES'} the "
                    f"{limit:g} % limit" if cfg == "both" else "")
-        print(f"   with {cfg:<5}:       {t:8.3f} s wall  overhead {over:6.1f} % [{spread}] "
+        print(f"   with {cfg:<7}:     {t:8.3f} s wall  overhead {over:6.1f} % [{spread}] "
               f"(cpu {cov:+6.1f} %);  on the run's thread {ins:6.3f} s = {ins_p:5.1f} % "
               f"= {1e6 * ins / n_samples:5.1f} us/sample{verdict}")
         out[cfg] = t
         out[cfg + "_overhead_percent"] = over
         out[cfg + "_inside_percent"] = ins_p
     for s, b in sorted(size.items()):
-        print(f"   {s:<4} file: {b / n_samples:7.0f} bytes/sample ({b / 1e6:.1f} MB)")
+        print(f"   {s:<7} file: {b / n_samples:7.0f} bytes/sample ({b / 1e6:.1f} MB)")
     if io_s:
         # the file writes themselves (the kernel copying into new page-cache memory), as timed
         # inside the MCAP writer during these runs: median rate over the runs
         bw = float(np.median([b / max(t, 1e-9) for t, b in io_s]))
-        per = sum(size.values()) / n_samples
+        per = (size.get("mcap", 0) + size.get("rrd", 0)) / n_samples
         floor = per / bw * 1e6
         print(f"   I/O floor: in these runs the .mcap's file writes ran at {bw / 1e6:.0f} MB/s "
               f"(a new file: the kernel fills new page-cache memory); at that rate the "
@@ -188,6 +197,12 @@ def run_case(name: str, *, stepper: str = "rk4", max_time: float | None = 1500.0
               f"{100 * floor * n_samples / 1e6 / base:.1f} % of the run without logs, "
               f"whoever writes them")
         out["io_floor_percent"] = 100 * floor * n_samples / 1e6 / base
+    if rrd_reference:
+        r = np.array(wall["rrd"]) / np.array(wall[RRD_OLD])
+        c = np.array(cpu["rrd"]) / np.array(cpu[RRD_OLD])
+        print(f"   .rrd with towline:history / without (paired by repeat, median): wall "
+              f"{np.median(r):.3f} [{r.min():.3f}..{r.max():.3f}], cpu {np.median(c):.3f} "
+              f"[{c.min():.3f}..{c.max():.3f}], bytes {size['rrd'] / size[RRD_OLD]:.3f}")
     if parts:
         med = {k: float(np.median([p[k] for p in parts])) for k in parts[0]}
         print("   MCAP writer (wall time on its thread, median over runs): " + ", ".join(
@@ -209,6 +224,8 @@ def main():
                          "channels; towline simulate's default; 0 = every sample)")
     ap.add_argument("--only-every-step", action="store_true",
                     help="only the every-step case")
+    ap.add_argument("--rrd-reference", action="store_true",
+                    help="also the .rrd sink without towline:history, and the ratio")
     ap.add_argument("--full", action="store_true",
                     help="also the whole default run (turn entry until settled, then the exit; "
                          "~10 s a run with RK4), both steppers")
@@ -216,7 +233,8 @@ def main():
     print("Logging cost on the real simulator (Fig. 5 turn entry).  Overhead = wall time with "
           "the sink(s) / wall time without, minus 1; limits: 10 % at the default output "
           "interval, 25 % with every step logged.")
-    kw = dict(repeats=a.repeats, n_segments=a.segments, display_interval_s=a.display_interval)
+    kw = dict(repeats=a.repeats, n_segments=a.segments, display_interval_s=a.display_interval,
+              rrd_reference=a.rrd_reference)
     if not a.only_every_step:
         run_case("default output interval, RK4", stepper="rk4", max_time=a.seconds,
                  limit=10.0, **kw)
