@@ -63,6 +63,17 @@ def test_sigkill_loses_at_most_the_last_flush_interval(tmp_path):
 
     s = rrd_summary(tmp_path / "run.rrd", recover_to=tmp_path / "rec.rrd")
     assert s["rows"]["/world/cable"] >= rrd_flushed >= 80
+    # the killed .rrd on its own (logs/rrd_reader.py, not through the .mcap): the samples it
+    # holds, the run's own numbers
+    from towline.logs.rrd_reader import read_rrd
+    from towline.lumped.series import derive
+
+    r = read_rrd(tmp_path / "run.rrd")
+    assert not r.finished and r.n_samples >= rrd_flushed
+    want = derive(concat_blocks(list(synthetic_blocks(n_samples=r.n_samples, block_size=20,
+                                                      n_nodes=21))))
+    for k, v in want.items():
+        np.testing.assert_array_equal(r.columns[k], v, err_msg=k)
     assert not any(home.rglob("*")) if home.exists() else True
 
 
