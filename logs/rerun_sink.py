@@ -119,7 +119,7 @@ def history_sources() -> dict[str, tuple[str, str, int]]:
             if key in INPUTS and key not in src:
                 src[key] = (ent, "Scalars:scalars", j)
     missing = set(INPUTS) - set(src)
-    assert not missing, missing  # every input somewhere (an import-time check of the tables)
+    assert not missing, missing  # every input is somewhere (a check of the two tables)
     return {k: src[k] for k in INPUTS}
 
 
