@@ -108,13 +108,16 @@ def _series(parts) -> tuple[np.ndarray, np.ndarray] | None:
     return t[order], v[order]
 
 
+def _mcap_hint(path: Path) -> str:
+    m = path.with_suffix(".mcap")
+    return (f"the .mcap beside it has them: towline export {m.name} / towline plot {m.name}"
+            if m.exists() else f"the run's .mcap ({m.name}) has them")
+
+
 def missing_line(path: Path, missing: list[str]) -> str:
     """The one line for a recording that lacks what export and plot need."""
-    m = path.with_suffix(".mcap")
-    beside = (f"the .mcap beside it has them: towline export {m.name} / towline plot {m.name}"
-              if m.exists() else f"the run's .mcap ({m.name}) has them")
     return (f"{path} was written by an older towline: it lacks {', '.join(missing)}; "
-            f"{beside}")
+            f"{_mcap_hint(path)}")
 
 
 def read_rrd(path: str | Path) -> RrdContents:
@@ -131,12 +134,15 @@ def read_rrd(path: str | Path) -> RrdContents:
     try:
         docs, parts = _scan(path, sources)
     except Exception as e:  # noqa: BLE001 - Rerun's reader on a file cut mid-frame
-        dst = Path(tempfile.mkdtemp(prefix="towline-rrd-")) / path.name
-        try:
-            n = repair_rrd(path, dst)
-            docs, parts = _scan(dst, sources) if n else (None, None)
-        except Exception:  # noqa: BLE001
-            docs = None
+        docs, n = None, 0
+        with tempfile.TemporaryDirectory(prefix="towline-rrd-") as d:
+            dst = Path(d) / path.name
+            try:
+                n = repair_rrd(path, dst)
+                if n:
+                    docs, parts = _scan(dst, sources)
+            except Exception:  # noqa: BLE001 - not even its frames: the first error says why
+                docs = None
         if docs is None:
             raise LogError(f"{path} is not a readable Rerun recording ({e})") from None
         note = f"cut short ({e}); kept its {n} complete frames"
@@ -151,7 +157,7 @@ def read_rrd(path: str | Path) -> RrdContents:
         raise LogError(missing_line(path, missing))
     if run is not None and run.get("history") != list(HISTORY):
         raise LogError(f"{path}: its history columns {run.get('history')} are not this "
-                       f"towline's {list(HISTORY)}; {missing_line(path, [])}")
+                       f"towline's {list(HISTORY)}; {_mcap_hint(path)}")
     meta = _meta_from(run)
     if run.get("scenario_text") is not None:
         object.__setattr__(meta, "scenario_text", run["scenario_text"])

@@ -392,3 +392,12 @@ def test_steady_table_in_marine_units_is_the_si_table_converted(capsys):
     a, b = si[i + 1].split(), us[i + 1].split()
     assert float(b[1]) == pytest.approx(float(a[1]) / 0.3048, abs=1e-4)  # R0
     assert float(b[4]) == pytest.approx(float(a[4]) / 4.4482216152605, abs=1e-2)  # T vehicle
+
+
+def test_export_of_a_file_that_is_no_recording_is_one_line(tmp_path, capsys):
+    bad = tmp_path / "junk.rrd"
+    bad.write_bytes(b"not a recording at all" * 10)
+    assert main(["export", str(bad), "--csv", str(tmp_path / "n.csv")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "junk.rrd" in err and "Traceback" not in err
+    assert not (tmp_path / "n.csv").exists()
