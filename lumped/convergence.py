@@ -230,30 +230,100 @@ def distance(root: Root, X: np.ndarray, tension: np.ndarray, radius: float, dept
 
 
 # ----------------------------------------------------------------------------- the tracker
+def distances(root: Root, X: np.ndarray, tension: np.ndarray, radius: np.ndarray,
+              depth: np.ndarray, length: float) -> np.ndarray:
+    """:func:`distance` of k samples at once: X (k, N+1, 3) m, tension (k, N) N, radius and
+    depth (k,) m -> (k,); the same floating-point operations per sample (bit-identical to k
+    calls of :func:`distance`, whose ``max`` of the five terms is kept: the first largest)."""
+    e = root.eq
+    dp = np.sqrt(np.max(np.sum((X - e.r[None]) ** 2, axis=2), axis=1)) / length
+    tmax = float(np.max(e.tension))
+    out = dp
+    if tmax > 0:
+        out = _pymax(out, np.max(np.abs(tension - e.tension[None]), axis=1) / tmax)
+    else:
+        out = _pymax(out, np.zeros_like(dp))
+    e0 = float(e.tension[0])
+    out = _pymax(out, np.abs(tension[:, 0] - e0) / e0 if e0 > 0 else np.zeros_like(dp))
+    out = _pymax(out, np.abs(depth - e.depth) / max(abs(e.depth), 1e-3 * length))
+    if e.omega != 0.0:
+        fin = np.isfinite(radius)
+        dr = np.where(fin, np.abs(np.where(fin, radius, 0.0) - e.body_radius) / e.body_radius,
+                      math.inf)
+    else:
+        dr = np.zeros_like(dp)
+    return _pymax(out, dr)
+
+
+def _pymax(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Python's ``max(a, b)`` elementwise: b only where it is larger (a NaN first stays)."""
+    return np.where(b > a, b, a)
+
+
 def _mean(vals: np.ndarray) -> np.ndarray:
     """Column means (nan for a column of nan: the body radius on a straight leg)."""
     return np.array([float(np.mean(c)) if np.all(np.isfinite(c)) else math.nan
                      for c in vals.T])
 
 
+class _Rows:
+    """Rows appended at the back and dropped at the front, kept in one array: the live rows
+    are one contiguous view (:meth:`view`), read without stacking a list of rows each time.
+    The array grows by doubling; dropping only moves the front."""
+
+    __slots__ = ("_a", "_i0", "_i1")
+
+    def __init__(self, shape: tuple[int, ...] = (), rows: np.ndarray | None = None):
+        self._a = np.empty((16,) + tuple(shape))
+        self._i0 = self._i1 = 0
+        if rows is not None and len(rows):
+            self.extend(rows)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return self._a.shape[1:]
+
+    def __len__(self) -> int:
+        return self._i1 - self._i0
+
+    def view(self) -> np.ndarray:
+        return self._a[self._i0:self._i1]
+
+    def extend(self, rows: np.ndarray) -> None:
+        k = len(rows)
+        if self._i1 + k > self._a.shape[0]:
+            n = len(self)
+            a = np.empty((max(16, 2 * (n + k)),) + self._a.shape[1:])
+            a[:n] = self.view()
+            self._a, self._i0, self._i1 = a, 0, n
+        self._a[self._i1:self._i1 + k] = rows
+        self._i1 += k
+
+    def drop(self, k: int) -> None:
+        self._i0 += k
+
+
 class Tracker:
     """Vehicle-frame history of the current leg and its convergence measure (module doc).
 
-    Window samples (t, X, body radius, depth, top tension, distances to each root), the whole
-    leg's body track (for the settling time), per block end the window's mean and amplitude;
-    measure: the deciding measure (nan until the leg's constant motion filled a window),
-    measure_window: the peak-to-peak measure, root: index of the nearest root (or -1)."""
+    Window samples (t, X, body radius, depth, top tension, distances to each root: arrays of
+    the samples in the last window, oldest first, :class:`_Rows`), the whole leg's body track
+    (for the settling time), per block end the window's mean and amplitude (``stats``, rows
+    t, means (3), amplitudes (3), measure); measure: the deciding measure (nan until the
+    leg's constant motion filled a window), measure_window: the peak-to-peak measure, root:
+    index of the nearest root (or -1)."""
 
     def __init__(self):
-        self.t: list[float] = []
-        self.X: list[np.ndarray] = []
-        self.br: list[float] = []
-        self.bd: list[float] = []
-        self.tt: list[float] = []
-        self.dref: list[np.ndarray] = []
-        self.body: list[np.ndarray] = []
-        self.body_t: list[float] = []
-        self.stats: list[np.ndarray] = []  # rows: t, means (3), amplitudes (3)
+        self.t = _Rows()
+        self.X: _Rows | None = None  # (N+1, 3) rows, made at the first sample
+        self.br = _Rows()
+        self.bd = _Rows()
+        self.tt = _Rows()
+        self.dref = _Rows((0,))  # one column per root once the leg's reference is known
+        self.body = _Rows((3,))
+        self.body_t = _Rows()
+        self.stats: list[np.ndarray] = []  # rows: t, means (3), amplitudes (3), measure
+        self._st = np.zeros((0, 8))  # stats as an array (rows appended as stats grows)
         self.measure = math.nan
         self.measure_window = math.nan
         self.root = -1
@@ -261,54 +331,83 @@ class Tracker:
     # -- samples
     def add(self, t: float, X: np.ndarray, radius: float, depth: float, top: float,
             tension: np.ndarray, ref: Reference | None, length: float, window: float):
-        self.t.append(t)
-        self.X.append(X)
-        self.br.append(radius)
-        self.bd.append(depth)
-        self.tt.append(top)
-        if ref is not None and ref.ok:
-            d = np.array([distance(rt, X, tension, radius, depth, length) for rt in ref.roots])
-            # samples from before the reference was known count as far from every root (the
-            # rows always share one length, so only a change of it rebuilds them)
-            if self.dref and len(self.dref[-1]) != len(d):
-                self.dref = [x if len(x) == len(d) else np.full(len(d), math.inf)
-                             for x in self.dref]
-            self.dref.append(d)
-        else:
-            self.dref.append(np.full(len(self.dref[-1]), math.inf) if self.dref
-                             else np.zeros(0))
-        self.body.append(X[0].copy())
-        self.body_t.append(t)
-        while self.t and self.t[0] < t - window - 1e-9 * window:
-            for lst in (self.t, self.X, self.br, self.bd, self.tt, self.dref):
-                lst.pop(0)
+        """One sample: :meth:`add_block` of one."""
+        self.add_block(np.array([t], float), X[None], np.array([radius], float),
+                       np.array([depth], float), np.array([top], float), tension[None], ref,
+                       0, length, window)
+
+    def add_block(self, t: np.ndarray, X: np.ndarray, radius: np.ndarray, depth: np.ndarray,
+                  top: np.ndarray, tension: np.ndarray, ref: Reference | None, j: int,
+                  length: float, window: float):
+        """k samples of the leg (t (k,) s increasing, X (k, N+1, 3) m vehicle frame, radius,
+        depth, top tension (k,), segment tensions (k, N)); from sample j on they are measured
+        against ref (a reference with roots; None: none of them is).  Then the samples older
+        than the window before the last one are dropped."""
+        k = len(t)
+        if self.X is None:
+            self.X = _Rows(X.shape[1:])
+        self.t.extend(t)
+        self.X.extend(X)
+        self.br.extend(radius)
+        self.bd.extend(depth)
+        self.tt.extend(top)
+        if ref is None or not ref.ok:
+            j = k
+        if j > 0:  # samples without a reference count as far from every root
+            self.dref.extend(np.full((j,) + self.dref.shape, math.inf))
+        if j < k:
+            d = np.stack([distances(rt, X[j:], tension[j:], radius[j:], depth[j:], length)
+                          for rt in ref.roots], axis=1)
+            if self.dref.shape[0] != d.shape[1]:  # the reference is new: rows before it too
+                self.dref = _Rows((d.shape[1],), np.full((len(self.dref), d.shape[1]),
+                                                         math.inf))
+            self.dref.extend(d)
+        self.body.extend(X[:, 0])
+        self.body_t.extend(t)
+        tw = self.t.view()
+        ndrop = int(np.searchsorted(tw, tw[-1] - window - 1e-9 * window, side="left"))
+        ndrop = min(ndrop, len(tw) - 1)
+        for rows in (self.t, self.X, self.br, self.bd, self.tt, self.dref):
+            rows.drop(ndrop)
 
     def evaluate(self, t_steady: float, window: float, length: float, tol: float) -> float:
         """The measure at the last sample (module doc); nan until the window lies in the leg's
         constant motion (which starts at t_steady, s)."""
-        t = self.t[-1]
-        if not (t - t_steady >= window * (1 - 1e-9) and self.t[0] >= t_steady - 1e-9 * window):
+        tw = self.t.view()
+        t = float(tw[-1])
+        if not (t - t_steady >= window * (1 - 1e-9) and tw[0] >= t_steady - 1e-9 * window):
             self.measure = self.measure_window = math.nan
             self.root = -1
             return self.measure
-        X = self.X[-1]
-        d = np.asarray(self.X) - X[None]
+        Xw = self.X.view()
+        d = Xw - Xw[-1][None]
         disp = float(np.sqrt(np.max(np.einsum("knc,knc->kn", d, d))))
-        br = np.asarray(self.br)
+        br = self.br.view()
+        bd = self.bd.view()
         pbr = float(np.ptp(br)) if np.all(np.isfinite(br)) else 0.0
-        pbd = float(np.ptp(np.asarray(self.bd)))
+        pbd = float(np.ptp(bd))
         self.measure_window = max(disp, pbr, pbd) / length
-        if self.dref and len(self.dref[-1]):
-            dmax = np.max(np.asarray(self.dref), axis=0)
+        if self.dref.shape[0]:
+            dmax = np.max(self.dref.view(), axis=0)
             self.root = int(np.argmin(dmax))
             self.measure = float(dmax[self.root])
         else:
             self.root = -1
             self.measure = self.measure_window
-        vals = np.column_stack([br, self.bd, self.tt])
+        vals = np.column_stack([br, bd, self.tt.view()])
         self.stats.append(np.concatenate([[t], _mean(vals), np.ptp(vals, axis=0),
                                           [self.measure]]))
         return self.measure
+
+    def _stats(self) -> np.ndarray:
+        """``stats`` as an (m, 8) array, the rows added since the last call appended."""
+        m = len(self._st)
+        if m != len(self.stats):
+            if m > len(self.stats):
+                m, self._st = 0, np.zeros((0, 8))
+            self._st = np.concatenate([self._st, np.asarray(self.stats[m:], float)
+                                       .reshape(-1, 8)])
+        return self._st
 
     def stalled(self, window: float, tol: float) -> bool:
         """With a reference: the shape has stopped changing (window measure below
@@ -318,7 +417,7 @@ class Tracker:
         if self.root < 0 or not self.stats or not (self.measure >= tol) \
                 or not (self.measure_window < STALL_FRACTION * tol):
             return False
-        st = np.asarray(self.stats)
+        st = self._stats()
         t = st[-1, 0]
         if t - st[0, 0] < window * (1 - 1e-9):
             return False
@@ -332,7 +431,7 @@ class Tracker:
         or '' (module doc), from the block-end statistics."""
         if not self.stats or not math.isfinite(self.measure) or self.measure < tol:
             return ""
-        st = np.asarray(self.stats)
+        st = self._stats()
         t = st[-1, 0]
         if t - t_steady < PERIODIC_WINDOWS * window * (1 - 1e-9):
             return ""
@@ -368,7 +467,7 @@ class Tracker:
     def window_summary(self) -> dict[str, dict[str, float]]:
         """Mean and peak-to-peak amplitude over the last window of body radius, depth and top
         tension (m, m, N)."""
-        vals = np.column_stack([self.br, self.bd, self.tt])
+        vals = np.column_stack([self.br.view(), self.bd.view(), self.tt.view()])
         mean = _mean(vals)
         amp = np.ptp(vals, axis=0)
         return {"mean": {k: float(m) for k, m in zip(STATS, mean)},
@@ -377,8 +476,8 @@ class Tracker:
     def settle_time(self, tol_len: float) -> float:
         """First time (s) after which the body stays within tol_len (m) of its last position
         in the vehicle frame."""
-        bt = np.asarray(self.body_t)
-        bx = np.asarray(self.body).reshape(-1, 3)
+        bt = self.body_t.view()
+        bx = self.body.view()
         dev = np.linalg.norm(bx - bx[-1][None], axis=1)
         bad = np.nonzero(dev >= tol_len)[0]
         if not len(bad):
@@ -387,29 +486,29 @@ class Tracker:
 
     # -- checkpoint
     def to_arrays(self, n: int) -> dict[str, np.ndarray]:
-        nr = len(self.dref[-1]) if self.dref else 0
-        return {"h_t": np.array(self.t, float),
-                "h_X": np.array(self.X, float).reshape(-1, n, 3),
-                "h_br": np.array(self.br, float), "h_bd": np.array(self.bd, float),
-                "h_tt": np.array(self.tt, float),
-                "h_dref": np.array(self.dref, float).reshape(len(self.dref), nr),
-                "h_body": np.array(self.body, float).reshape(-1, 3),
-                "h_body_t": np.array(self.body_t, float),
-                "h_stats": np.array(self.stats, float).reshape(-1, 8),
+        X = self.X.view() if self.X is not None else np.zeros((0, n, 3))
+        return {"h_t": self.t.view().copy(), "h_X": X.reshape(-1, n, 3).copy(),
+                "h_br": self.br.view().copy(), "h_bd": self.bd.view().copy(),
+                "h_tt": self.tt.view().copy(), "h_dref": self.dref.view().copy(),
+                "h_body": self.body.view().copy(), "h_body_t": self.body_t.view().copy(),
+                "h_stats": self._stats().copy(),
                 "h_measure": np.array([self.measure, self.measure_window, self.root])}
 
     @classmethod
     def from_arrays(cls, z) -> "Tracker":
         h = cls()
-        h.t = [float(x) for x in z["h_t"]]
-        h.X = [x.copy() for x in z["h_X"]]
-        h.br = [float(x) for x in z["h_br"]]
-        h.bd = [float(x) for x in z["h_bd"]]
-        h.tt = [float(x) for x in z["h_tt"]] if "h_tt" in z else [math.nan] * len(h.t)
-        h.dref = ([x.copy() for x in z["h_dref"]] if "h_dref" in z
-                  else [np.zeros(0) for _ in h.t])
-        h.body = [x.copy() for x in z["h_body"]]
-        h.body_t = [float(x) for x in z["h_body_t"]]
+        f8 = lambda x: np.asarray(x, dtype=float)  # noqa: E731
+        t = f8(z["h_t"])
+        h.t = _Rows((), t)
+        X = f8(z["h_X"])
+        h.X = _Rows(X.shape[1:], X)
+        h.br = _Rows((), f8(z["h_br"]))
+        h.bd = _Rows((), f8(z["h_bd"]))
+        h.tt = _Rows((), f8(z["h_tt"]) if "h_tt" in z else np.full(len(t), math.nan))
+        dref = f8(z["h_dref"]).reshape(len(t), -1) if "h_dref" in z else np.zeros((len(t), 0))
+        h.dref = _Rows(dref.shape[1:], dref)
+        h.body = _Rows((3,), f8(z["h_body"]).reshape(-1, 3))
+        h.body_t = _Rows((), f8(z["h_body_t"]))
         h.stats = [x.copy() for x in z["h_stats"]] if "h_stats" in z else []
         m = z["h_measure"]
         h.measure = float(m[0])

@@ -67,6 +67,23 @@ STEP_TOL_HELPED = 0.8  # a tightening that leaves more than this of the offset: 
 STEP_TOL_JUDGED = 2.0  # windows after a tightening before the leg may end off its steady state
 # a leg is never called converged on fewer samples than this in its window (issue 14 item 5)
 MIN_SAMPLES_PER_WINDOW = 8
+# blocks are stepped in batches of up to this many samples (and BATCH_SECONDS of wall time)
+# before their samples are handled: the per-block Python costs are paid per batch
+BATCH_SAMPLES = 512
+BATCH_SECONDS = 0.1
+
+
+@dataclass
+class _BlockEnd:
+    """The state at the end of one stepped block: the stepper's code, the samples of its batch
+    up to it, the step count, node positions and velocities, the stepper's carried state."""
+
+    code: int
+    samples: int
+    step: int
+    r: np.ndarray
+    v: np.ndarray
+    ist: np.ndarray | None
 
 
 def _version() -> str:
@@ -314,6 +331,7 @@ class Simulation:
         self.length = system.cable.length
         self._steady: dict[int, Any] = {}
         self._refs: dict[int, Reference] = {}
+        self._ss_cache: tuple[Any, dict[int, float]] = (None, {})
         self._steady_initial = None
         if compare or (o.initial == "steady" and _restart is None):
             self._solve_steady(need_initial=(o.initial == "steady" and _restart is None))
@@ -549,42 +567,56 @@ class Simulation:
         return max(1, int(round(w / HIST_PER_WINDOW / (self.dt * self.k_out))))
 
     def _steady_start(self, li: int) -> float:
-        """Start of leg li's last (constant) piece."""
-        rows = self.path.pieces[self.path.pieces[:, P_LEG] == li]
-        return float(rows[-1, P_T0]) if len(rows) else math.nan
+        """Start of leg li's last (constant) piece (cached per path: a block asks per leg)."""
+        path, cache = self._ss_cache
+        if path is not self.path:
+            self._ss_cache = path, cache = self.path, {}
+        if li not in cache:
+            rows = self.path.pieces[self.path.pieces[:, P_LEG] == li]
+            cache[li] = float(rows[-1, P_T0]) if len(rows) else math.nan
+        return cache[li]
 
-    def _update(self, blk: SampleBlock, steps: np.ndarray):
+    def _update(self, blk: SampleBlock, steps: np.ndarray, Xb: np.ndarray | None = None):
         """History per sample; the convergence measure once per block, at its last history
         sample (convergence is decided only at block ends, so the decision is the same as
         with a measure at every sample; the stream's per-sample ``convergence`` holds the
         latest measure).  A measure costs O(window history x N): at every sample it was most
-        of a run's wall time once the implicit stepper made the stepping cheap.  The measure
-        and the leg's reference: lumped/convergence.py."""
+        of a run's wall time once the implicit stepper made the stepping cheap.  The block's
+        samples go to the tracker a leg at a time, as arrays (lumped/convergence.py
+        Tracker.add_block: the same arithmetic per sample as one at a time).  The measure
+        and the leg's reference: lumped/convergence.py.  Xb: the samples' node positions in
+        the vehicle frame, if the caller has them (lumped/frames.py to_vehicle_block)."""
         L = self.length
-        li = self.cur_leg
-        he = self.k_out * self._hist_every(li)
-        # per leg, not per sample (the path does not change within a block)
-        t_ss, w, open_ended = self._steady_start(li), self._window(li), \
-            self.path.legs[li].open_ended
+        k = len(blk)
+        if k == 0:
+            return
+        if Xb is None:
+            Xb = frames.to_vehicle_block(blk.r, blk.vehicle_pos, blk.vehicle_heading)
+        leg = blk.leg
+        # runs of samples on one leg: [a, b)
+        cuts = [0] + [int(i) + 1 for i in np.flatnonzero(leg[1:] != leg[:-1])] + [k]
         pending = -1
-        Xb = frames.to_vehicle_block(blk.r, blk.vehicle_pos, blk.vehicle_heading)
-        for i in range(len(blk)):
-            if int(blk.leg[i]) != li:
-                li = int(blk.leg[i])
-                self._leg_changed(li, float(blk.t[i]))
-                he = self.k_out * self._hist_every(li)
-                t_ss, w, open_ended = self._steady_start(li), self._window(li), \
-                    self.path.legs[li].open_ended
+        for a, b in zip(cuts[:-1], cuts[1:]):
+            li = int(leg[a])
+            if li != self.cur_leg:
+                self._leg_changed(li, float(blk.t[a]))
                 pending = -1
-            if steps[i] % he == 0:
-                t = float(blk.t[i])
-                ref = None
-                if open_ended and t >= t_ss - 1e-9:
+            he = self.k_out * self._hist_every(li)
+            blk.convergence[a:b] = self.hist.measure
+            sel = a + np.flatnonzero(steps[a:b] % he == 0)
+            if not len(sel):
+                continue
+            t_ss, w = self._steady_start(li), self._window(li)
+            t = blk.t[sel]
+            ref, j = None, len(sel)
+            if self.path.legs[li].open_ended:
+                has = t >= t_ss - 1e-9  # from the leg's constant motion on: its reference
+                if has.any():
+                    j = int(np.argmax(has))
                     ref = self._reference(li)
-                self.hist.add(t, Xb[i], float(blk.body_radius[i]), float(blk.body_depth[i]),
-                              float(blk.top_tension[i]), blk.tension[i], ref, L, w)
-                pending = i
-            blk.convergence[i] = self.hist.measure
+            self.hist.add_block(t, Xb[sel], blk.body_radius[sel], blk.body_depth[sel],
+                                blk.top_tension[sel], blk.tension[sel], ref, j, L, w)
+            pending = int(sel[-1])
         if pending >= 0:
             li = self.cur_leg
             self.hist.evaluate(self._steady_start(li), self._window(li), L, self.options.tol)
@@ -818,11 +850,12 @@ class Simulation:
         compile0 = compile_seconds()
         o = self.options
         nseg = self.n - 1
-        cap = self.block_steps // self.k_out + 2
-        out_r = np.zeros((cap, self.n, 3))
-        out_v = np.zeros((cap, self.n, 3))
-        out_t = np.zeros((cap, nseg))
-        out_s = np.zeros(cap, dtype=np.int64)
+        cap = self.block_steps // self.k_out + 2  # the most samples a block writes
+        nb = max(1, BATCH_SAMPLES // cap)  # the most blocks in a batch
+        out_r = np.zeros((nb * cap, self.n, 3))
+        out_v = np.zeros((nb * cap, self.n, 3))
+        out_t = np.zeros((nb * cap, nseg))
+        out_s = np.zeros(nb * cap, dtype=np.int64)
         ten = np.zeros(nseg)
         ist0 = self.ist.copy() if self.ist is not None else None
         checkpoint_error = None
@@ -856,9 +889,8 @@ class Simulation:
             self._consistent = True
             try:
                 while True:
-                    t_stop = min(o.max_time, self.path.t_end)
-                    n_left = int(math.floor((t_stop - self.t_origin) / self.dt + 1e-9)) - self.step
-                    if n_left <= 0:
+                    nsteps = self._next_block()
+                    if nsteps <= 0:
                         if math.isinf(self.path.t_end) or self.path.t_end > o.max_time:
                             message = (f"reached max_time = {o.max_time:g} s before leg "
                                        f"{self.cur_leg + 1} converged")
@@ -867,47 +899,29 @@ class Simulation:
                                 message += (f" (stopped at the end of the stepper's block, "
                                             f"t = {t_now:g} s)")
                         break
-                    nsteps = min(self.block_steps - self.step % self.block_steps, n_left)
-                    if self.stepper.tol(self.ist) is not None and o.max_time < self.path.t_end:
-                        # an adaptive stepper's steps depend on where a block ends: max_time
-                        # inside a block would cut a step the uninterrupted run does not cut,
-                        # and a restart could not continue it bit for bit.  So max_time stops
-                        # at the end of the block it falls in (the path's end still cuts).
-                        n_path = (math.inf if math.isinf(self.path.t_end) else int(math.floor(
-                            (self.path.t_end - self.t_origin) / self.dt + 1e-9)) - self.step)
-                        nsteps = min(self.block_steps - self.step % self.block_steps, n_path)
-                    # one block (the steps, its samples to the sinks, the convergence decision
-                    # at its end) is one piece: Ctrl-C or SIGTERM meanwhile is held to its end,
-                    # so the state, the step count, the history and a checkpoint always agree
+                    # a batch of blocks (their steps, their samples to the history and the
+                    # convergence decision at each block end, the samples to the sinks) is one
+                    # piece: Ctrl-C or SIGTERM meanwhile is held to its end, so the state, the
+                    # step count, the history and a checkpoint always agree
                     with defer_sigint():
                         self._consistent = False
-                        code, done, ns = self.stepper.advance(
-                            self.r, self.v, self.t_origin, self.step, nsteps, self.dt,
-                            self.k_out, self.disc.prm, self.path.pieces, self.path.table,
-                            self.path.y0, out_r, out_v, out_t, out_s, self.ist)
-                        self.step += done
+                        ends = self._step_blocks(nsteps, nb, cap, out_r, out_v, out_t, out_s)
+                        code, stop, kept = self._block_ends(ends, out_r, out_v, out_t, out_s)
+                        t_now = self.t_origin + self.step * self.dt
                         sink_error = None
-                        if ns:
-                            steps = out_s[:ns].copy()
-                            blk = self._make_block(steps, out_r[:ns], out_v[:ns], out_t[:ns])
-                            self._update(blk, steps)
-                            self._last = blk
+                        if kept is not None:
                             try:
-                                emit(blk)
-                            except Exception as e:  # a sink failed (disk full): decide first
+                                emit(kept)
+                            except Exception as e:  # a sink failed (disk full): decided first
                                 sink_error = e
+                        self._consistent = True
                         if code != K.OK:
-                            self._consistent = True
                             reason = "blowup"
                             message = self._blowup_message(code)
                             self._no_convergence_after_blowup()
                             if sink_error is not None:
                                 raise sink_error
                             break
-                        t_now = self.t_origin + self.step * self.dt
-                        stop = (self._decide_block_end(t_now)
-                                if self.step % self.block_steps == 0 else "")
-                        self._consistent = True
                         if sink_error is not None:
                             raise sink_error
                         if stop:
@@ -972,6 +986,83 @@ class Simulation:
         if status.reason == "blowup" and raise_on_blowup:
             raise SolverError(status.message)
         return res
+
+    def _next_block(self) -> int:
+        """Steps of the next block: to the next multiple of block_steps, cut at the path's
+        end and (a fixed step) at max_time; <= 0 when the run stops here."""
+        o = self.options
+        t_stop = min(o.max_time, self.path.t_end)
+        n_left = int(math.floor((t_stop - self.t_origin) / self.dt + 1e-9)) - self.step
+        if n_left <= 0:
+            return n_left
+        to_end = self.block_steps - self.step % self.block_steps
+        if self.stepper.tol(self.ist) is not None and o.max_time < self.path.t_end:
+            # an adaptive stepper's steps depend on where a block ends: max_time inside a
+            # block would cut a step the uninterrupted run does not cut, and a restart could
+            # not continue it bit for bit.  So max_time stops at the end of the block it
+            # falls in (the path's end still cuts).
+            n_path = (math.inf if math.isinf(self.path.t_end) else int(math.floor(
+                (self.path.t_end - self.t_origin) / self.dt + 1e-9)) - self.step)
+            return min(to_end, n_path)
+        return min(to_end, n_left)
+
+    def _step_blocks(self, nsteps, nb, cap, out_r, out_v, out_t, out_s) -> list[_BlockEnd]:
+        """Step up to nb blocks, the first of nsteps steps, each one stepper call exactly as
+        if its samples were handled before the next (its samples at the next cap rows of the
+        out arrays); stop early at a blow-up, where the run stops (_next_block) or after
+        BATCH_SECONDS of wall time.  Returns each block's end (_BlockEnd: the state there)."""
+        ends: list[_BlockEnd] = []
+        s1 = 0
+        w0 = time.perf_counter()
+        while True:
+            code, done, ns = self.stepper.advance(
+                self.r, self.v, self.t_origin, self.step, nsteps, self.dt, self.k_out,
+                self.disc.prm, self.path.pieces, self.path.table, self.path.y0,
+                out_r[s1:s1 + cap], out_v[s1:s1 + cap], out_t[s1:s1 + cap],
+                out_s[s1:s1 + cap], self.ist)
+            self.step += done
+            s1 += ns
+            ends.append(_BlockEnd(code, s1, self.step, self.r.copy(), self.v.copy(),
+                                  None if self.ist is None else self.ist.copy()))
+            if code != K.OK or len(ends) >= nb or time.perf_counter() - w0 > BATCH_SECONDS:
+                return ends
+            nsteps = self._next_block()
+            if nsteps <= 0:
+                return ends
+
+    def _block_ends(self, ends, out_r, out_v, out_t, out_s
+                    ) -> tuple[int, str, SampleBlock | None]:
+        """The samples of the stepped blocks (one SampleBlock), then block by
+        block, with the state set to that block's end: its samples to the history, and at a
+        block end the convergence decision (_decide_block_end).  A decision that changes how
+        the run goes on (the run or the leg ends, the step tolerance changes) makes the blocks
+        stepped after it void: the state stays at that block end, their samples are dropped.
+        Returns (the last block's stepper code, the verdict that ends the run or '', the
+        samples kept or None)."""
+        ns = ends[-1].samples
+        steps = out_s[:ns].copy()
+        batch = self._make_block(steps, out_r[:ns], out_v[:ns], out_t[:ns]) if ns else None
+        Xb = (frames.to_vehicle_block(batch.r, batch.vehicle_pos, batch.vehicle_heading)
+              if ns else None)
+        s0 = 0
+        code, stop = K.OK, ""
+        for e in ends:
+            self.r, self.v, self.ist, self.step, code = e.r, e.v, e.ist, e.step, e.code
+            path0, tol0 = self.path, self.stepper.tol(self.ist)
+            if e.samples > s0:
+                blk = batch.sub(s0, e.samples)
+                self._update(blk, steps[s0:e.samples], Xb[s0:e.samples])
+                self._last = blk
+            s0 = e.samples
+            if code != K.OK:
+                break
+            if self.step % self.block_steps == 0:
+                stop = self._decide_block_end(self.t_origin + self.step * self.dt)
+            if stop or self.path is not path0 or self.stepper.tol(self.ist) != tol0:
+                break
+        if not s0:
+            return code, stop, None
+        return code, stop, batch if s0 == ns else batch.sub(0, s0)
 
     def _leg_metrics(self, t_end: float) -> None:
         """Each leg's transient metrics (lumped/metrics.py) from this run's samples."""

@@ -90,6 +90,10 @@ class SampleBlock:
     def __len__(self) -> int:
         return int(self.t.shape[0])
 
+    def sub(self, a: int, b: int) -> "SampleBlock":
+        """Samples a..b-1 (views of this block's arrays)."""
+        return SampleBlock(**{f: getattr(self, f)[a:b] for f in _FIELDS})
+
 
 @dataclass(frozen=True, kw_only=True)
 class RunStatus:
@@ -116,6 +120,9 @@ class SampleSink(Protocol):
 
 
 SCALAR_FIELDS = ("body_radius", "body_depth", "top_tension", "lag_angle", "convergence")
+
+
+_FIELDS = tuple(SampleBlock.__dataclass_fields__)
 
 
 def concat_blocks(blocks: list[SampleBlock]) -> SampleBlock:
