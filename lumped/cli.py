@@ -548,7 +548,9 @@ def cmd_simulate(args, sinks_hook=None) -> int:
     _note_output_interval(sim)
     prog = _Progress(not args.no_progress and not (args.json == "-"))
     try:
-        res = sim.run(sinks, progress=prog, checkpoint=args.checkpoint)
+        # the samples are kept in memory only for the outputs made from them
+        keep = any(getattr(args, k, None) for k in ("csv", "parquet", "plot"))
+        res = sim.run(sinks, progress=prog, checkpoint=args.checkpoint, keep_samples=keep)
     finally:
         prog.close()
     return _report(args, sim, res, sinks, units, title, clock0)
