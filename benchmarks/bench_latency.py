@@ -11,15 +11,24 @@ anything.  Figures (new processes, wall time, min and median of several repeats)
 
 Targets: steady <= 0.4 s above the floor warm; simulate <= 1.5 s above the floor warm; cold
 steady <= 10 s; cold simulate <= 20 s.  Wall times on a shared machine drift by tens of %, so
-each figure is printed beside the floor of the same run, and as its excess over it.
+each figure is printed beside the floor of the same run, and as its excess over it, with the
+CPU seconds of the same processes (user + system, all threads: the sinks' writer threads
+count) above the floor's.
+
+With ``--reference PYTHON`` (the python of another install, e.g. a virtual environment with
+the code before a change) every warm figure is also measured with that install's towline,
+alternating run by run with this one's, and printed beside it ("ref" rows); the cold runs
+are this install's only.
 
     python benchmarks/bench_latency.py [--repeats 5] [--cold-repeats 1] [--skip-cold]
+                                       [--reference OTHER/bin/python]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -32,16 +41,27 @@ TARGETS = {"steady": 0.4, "simulate": 1.5}  # s above the floor, warm
 COLD_TARGETS = {"steady": 10.0, "simulate": 20.0}  # s, whole run
 
 
-def towline_exe() -> list[str]:
-    """The installed `towline` script beside this interpreter, else `python -m towline`."""
-    exe = Path(sys.executable).with_name("towline")
-    return [str(exe)] if exe.exists() else [sys.executable, "-m", "towline"]
+def towline_exe(python: str = sys.executable) -> list[str]:
+    """The installed `towline` script beside the interpreter, else `python -m towline`."""
+    exe = Path(python).with_name("towline")
+    return [str(exe)] if exe.exists() else [python, "-m", "towline"]
+
+
+def _cpu() -> float:
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
 
 
 def timed(cmd: list[str], env: dict[str, str], cwd: str) -> tuple[float, subprocess.CompletedProcess]:
-    t = time.perf_counter()
+    return timed_cpu(cmd, env, cwd)[::2]
+
+
+def timed_cpu(cmd: list[str], env: dict[str, str], cwd: str
+              ) -> tuple[float, float, subprocess.CompletedProcess]:
+    """(wall s, CPU s of the child: user + system, every thread, process) of one run."""
+    c, t = _cpu(), time.perf_counter()
     p = subprocess.run(cmd, env=env, cwd=cwd, capture_output=True, text=True)
-    return time.perf_counter() - t, p
+    return time.perf_counter() - t, _cpu() - c, p
 
 
 def check(p: subprocess.CompletedProcess, what: str) -> None:
@@ -56,31 +76,47 @@ def main() -> int:
     ap.add_argument("--cold-repeats", type=int, default=1,
                     help="cold repeats of each (default 1; each compiles everything)")
     ap.add_argument("--skip-cold", action="store_true", help="warm figures only")
+    ap.add_argument("--reference", metavar="PYTHON",
+                    help="also measure the warm figures with this python's towline (another "
+                         "install), alternating with this one's")
     a = ap.parse_args()
 
-    tl = towline_exe()
     work = tempfile.mkdtemp(prefix="towline-bench-latency-")
     env = dict(os.environ)
     env.pop("NUMBA_CACHE_DIR", None)  # the warm runs use the install's own cache
-    floor_cmd = [sys.executable, "-c", "import numpy, numba"]
-    steady_cmd = tl + ["steady"]
-    sim_cmd = tl + ["simulate", "--out", str(Path(work) / "run"), "--no-progress"]
-    cases = {"floor": floor_cmd, "steady": steady_cmd, "simulate": sim_cmd,
-             "implicit": sim_cmd + ["--stepper", "implicit"]}
+    # every install compiles its modules' bytecode once (pip does at install; an editable
+    # checkout when it may write it), as a user's would
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+
+    def commands(python: str) -> dict[str, list[str]]:
+        tl = towline_exe(python)
+        sim = tl + ["simulate", "--out", str(Path(work) / "run"), "--no-progress"]
+        return {"floor": [python, "-c", "import numpy, numba"], "steady": tl + ["steady"],
+                "simulate": sim, "implicit": sim + ["--stepper", "implicit"]}
+
+    installs = {"": sys.executable}
+    if a.reference:
+        installs["ref"] = a.reference
+    cases = {(who, name): cmd for who, py in installs.items()
+             for name, cmd in commands(py).items()}
+    floor_cmd = cases[("", "floor")]
 
     # warm the cache (and check the commands run), then interleave the repeats so that a load
     # change on the machine hits every figure alike
-    for name in ("steady", "simulate", "implicit"):
-        _, p = timed(cases[name], env, work)
-        check(p, name)
-    if "stability" not in timed(steady_cmd, env, work)[1].stdout:
-        raise SystemExit("towline steady printed no stability line")
-    warm: dict[str, list[float]] = {k: [] for k in cases}
+    for (who, name), cmd in cases.items():
+        if name != "floor":
+            _, p = timed(cmd, env, work)
+            check(p, f"{who} {name}".strip())
+            if name == "steady" and "stability" not in p.stdout:
+                raise SystemExit("towline steady printed no stability line")
+    warm: dict[tuple[str, str], list[float]] = {k: [] for k in cases}
+    cpu: dict[tuple[str, str], list[float]] = {k: [] for k in cases}
     for _ in range(a.repeats):
-        for name, cmd in cases.items():
-            dt, p = timed(cmd, env, work)
-            check(p, name)
-            warm[name].append(dt)
+        for key, cmd in cases.items():
+            dt, dc, p = timed_cpu(cmd, env, work)
+            check(p, " ".join(key).strip())
+            warm[key].append(dt)
+            cpu[key].append(dc)
     cold: dict[str, list[float]] = {"floor": [], "steady": [], "simulate": []}
     kernels: dict[str, list[str]] = {}  # the cold runs' compile report (towline.jit), per kernel
     if not a.skip_cold:
@@ -88,7 +124,7 @@ def main() -> int:
             for name in ("steady", "simulate"):
                 cache = tempfile.mkdtemp(prefix="towline-cold-cache-")
                 try:
-                    dt, p = timed(cases[name], dict(env, NUMBA_CACHE_DIR=cache), work)
+                    dt, p = timed(cases[("", name)], dict(env, NUMBA_CACHE_DIR=cache), work)
                     check(p, f"cold {name}")
                     cold[name].append(dt)
                     kernels[name] = [ln.strip() for ln in p.stderr.splitlines()
@@ -98,20 +134,32 @@ def main() -> int:
             cold["floor"].append(timed(floor_cmd, env, work)[0])
     shutil.rmtree(work, ignore_errors=True)
 
-    fmin = min(warm["floor"])
-    fmed = statistics.median(warm["floor"])
+    fmin = min(warm[("", "floor")])
+    fmed = statistics.median(warm[("", "floor")])
     print(f"latency of the everyday commands ({a.repeats} warm repeats, min / median, s; "
-          f"{os.cpu_count()} cores)")
-    print(f"  floor  python -c 'import numpy, numba'      {fmin:6.2f} / {fmed:6.2f}")
+          f"{os.cpu_count()} cores; load average {os.getloadavg()[0]:.1f} at the end)")
+    if a.reference:
+        print(f"  ref: {a.reference} (alternating with this install, {sys.executable})")
+    for who in installs:
+        f = warm[(who, "floor")]
+        fc = cpu[(who, "floor")]
+        w = f"{who:<3s}"
+        print(f"  {w} floor  python -c 'import numpy, numba'      {min(f):6.2f} / "
+              f"{statistics.median(f):6.2f}   CPU {min(fc):5.2f} / {statistics.median(fc):5.2f}")
     for name, label in (("steady", "towline steady (with stability)"),
                         ("simulate", "towline simulate (default, logs)"),
                         ("implicit", "  the same, --stepper implicit")):
-        t = warm[name]
-        mn, md = min(t), statistics.median(t)
-        ex = mn - fmin
-        ok = "ok" if ex <= TARGETS.get(name, TARGETS["simulate"]) else "MISSED"
-        print(f"  warm   {label:<35s}{mn:6.2f} / {md:6.2f}   above floor {ex:5.2f} / "
-              f"{md - fmed:5.2f}   target <= {TARGETS.get(name, TARGETS['simulate']):.1f}  {ok}")
+        tgt = TARGETS.get(name, TARGETS["simulate"])
+        for who in installs:
+            t, c = warm[(who, name)], cpu[(who, name)]
+            f, fc = warm[(who, "floor")], cpu[(who, "floor")]
+            mn, md = min(t), statistics.median(t)
+            ex, exm = mn - min(f), md - statistics.median(f)
+            cx, cxm = min(c) - min(fc), statistics.median(c) - statistics.median(fc)
+            ok = "ok" if ex <= tgt else "MISSED"
+            print(f"  {who:<3s} warm   {label:<35s}{mn:6.2f} / {md:6.2f}   above floor "
+                  f"{ex:5.2f} / {exm:5.2f}   CPU above {cx:5.2f} / {cxm:5.2f}   target <= "
+                  f"{tgt:.1f}  {ok}")
     if not a.skip_cold:
         for name, label in (("steady", "towline steady"), ("simulate", "towline simulate")):
             t = cold[name]

@@ -213,28 +213,13 @@ def leg_reference(system, options, speed: float, curvature: float, current: np.n
     return Reference(roots=roots)
 
 
-def distance(root: Root, X: np.ndarray, tension: np.ndarray, radius: float, depth: float,
-             length: float) -> float:
-    """Dimensionless distance of one sample from a root (module doc): X (N+1, 3) vehicle-frame
-    positions (m), tension (N,) N, radius and depth of the body (m)."""
-    e = root.eq
-    dp = float(np.sqrt(np.max(np.sum((X - e.r) ** 2, axis=1)))) / length
-    tmax = float(np.max(e.tension))
-    dt = float(np.max(np.abs(tension - e.tension))) / tmax if tmax > 0 else 0.0
-    db = abs(float(tension[0]) - float(e.tension[0])) / e.tension[0] if e.tension[0] > 0 else 0.0
-    dd = abs(depth - e.depth) / max(abs(e.depth), 1e-3 * length)
-    dr = 0.0
-    if e.omega != 0.0:
-        dr = abs(radius - e.body_radius) / e.body_radius if math.isfinite(radius) else math.inf
-    return max(dp, dt, db, dd, dr)
-
-
 # ----------------------------------------------------------------------------- the tracker
 def distances(root: Root, X: np.ndarray, tension: np.ndarray, radius: np.ndarray,
               depth: np.ndarray, length: float) -> np.ndarray:
-    """:func:`distance` of k samples at once: X (k, N+1, 3) m, tension (k, N) N, radius and
-    depth (k,) m -> (k,); the same floating-point operations per sample (bit-identical to k
-    calls of :func:`distance`, whose ``max`` of the five terms is kept: the first largest)."""
+    """Dimensionless distances of k samples from a root (module doc): X (k, N+1, 3)
+    vehicle-frame positions (m), tension (k, N) N, radius and depth of the body (k,) m ->
+    (k,).  The largest of the five terms is taken as Python's ``max`` takes it (the first
+    largest), so a sample's distance does not depend on the others in the call."""
     e = root.eq
     dp = np.sqrt(np.max(np.sum((X - e.r[None]) ** 2, axis=2), axis=1)) / length
     tmax = float(np.max(e.tension))
@@ -341,8 +326,22 @@ class Tracker:
                   length: float, window: float):
         """k samples of the leg (t (k,) s increasing, X (k, N+1, 3) m vehicle frame, radius,
         depth, top tension (k,), segment tensions (k, N)); from sample j on they are measured
-        against ref (a reference with roots; None: none of them is).  Then the samples older
-        than the window before the last one are dropped."""
+        against ref (a reference with roots; None: none of them is): :meth:`add_rows` with
+        their distances to its roots."""
+        k = len(t)
+        d = None
+        if ref is not None and ref.ok and j < k:
+            d = np.full((k, len(ref.roots)), math.inf)
+            d[j:] = np.stack([distances(rt, X[j:], tension[j:], radius[j:], depth[j:], length)
+                              for rt in ref.roots], axis=1)
+        self.add_rows(t, X, radius, depth, top, d, window)
+
+    def add_rows(self, t: np.ndarray, X: np.ndarray, radius: np.ndarray, depth: np.ndarray,
+                 top: np.ndarray, d: np.ndarray | None, window: float):
+        """k samples of the leg (as :meth:`add_block`) with their distances d (k, roots) to the
+        leg's roots (inf: before the reference was known), or None when none of them is
+        measured against a reference.  Then the samples older than the window before the last
+        one are dropped."""
         k = len(t)
         if self.X is None:
             self.X = _Rows(X.shape[1:])
@@ -351,13 +350,9 @@ class Tracker:
         self.br.extend(radius)
         self.bd.extend(depth)
         self.tt.extend(top)
-        if ref is None or not ref.ok:
-            j = k
-        if j > 0:  # samples without a reference count as far from every root
-            self.dref.extend(np.full((j,) + self.dref.shape, math.inf))
-        if j < k:
-            d = np.stack([distances(rt, X[j:], tension[j:], radius[j:], depth[j:], length)
-                          for rt in ref.roots], axis=1)
+        if d is None:  # samples without a reference count as far from every root
+            self.dref.extend(np.full((k,) + self.dref.shape, math.inf))
+        else:
             if self.dref.shape[0] != d.shape[1]:  # the reference is new: rows before it too
                 self.dref = _Rows((d.shape[1],), np.full((len(self.dref), d.shape[1]),
                                                          math.inf))

@@ -49,7 +49,7 @@ from towline.signals import Terminated, defer_sigint
 from . import frames
 from . import kernel as K
 from .checkpoint import CHECKPOINT_VERSION, read_checkpoint, write_checkpoint
-from .convergence import Reference, Tracker, leg_reference
+from .convergence import Reference, Tracker, distances, leg_reference
 from .metrics import LegMetrics, leg_metrics, parse_band, steady_reference
 from .model import DEFAULT_MAX_TIME, LumpedOptions, discretize, hanging_lengths
 from .packing import node_arc_lengths
@@ -545,7 +545,7 @@ class Simulation:
         cen = self.path.turn_centres()[leg]  # about the leg's turn centre, none when straight
         turn = np.isfinite(cen[:, 0])
         if np.any(turn):
-            kt = np.array([self.path.legs[i].curvature for i in leg[turn]])
+            kt = np.array([lg.curvature for lg in self.path.legs])[leg[turn]]
             dn = rr[turn] - np.stack([cen[turn, 0], vp[turn, 1], cen[turn, 1]], axis=1)[:, None]
             br[turn] = np.hypot(dn[:, 0, 0], dn[:, 0, 2])
             # the paper's theta(l): angle about the centre from the body to the vehicle, summed
@@ -576,51 +576,71 @@ class Simulation:
             cache[li] = float(rows[-1, P_T0]) if len(rows) else math.nan
         return cache[li]
 
-    def _update(self, blk: SampleBlock, steps: np.ndarray, Xb: np.ndarray | None = None):
+    def _update(self, blk: SampleBlock, steps: np.ndarray):
         """History per sample; the convergence measure once per block, at its last history
         sample (convergence is decided only at block ends, so the decision is the same as
         with a measure at every sample; the stream's per-sample ``convergence`` holds the
         latest measure).  A measure costs O(window history x N): at every sample it was most
-        of a run's wall time once the implicit stepper made the stepping cheap.  The block's
-        samples go to the tracker a leg at a time, as arrays (lumped/convergence.py
-        Tracker.add_block: the same arithmetic per sample as one at a time).  The measure
-        and the leg's reference: lumped/convergence.py.  Xb: the samples' node positions in
-        the vehicle frame, if the caller has them (lumped/frames.py to_vehicle_block)."""
-        L = self.length
+        of a run's wall time once the implicit stepper made the stepping cheap.  The measure
+        and the leg's reference: lumped/convergence.py.  (A batch of blocks: _history once,
+        then _add_history block by block.)"""
+        self._add_history(blk, self._history(blk, steps), 0, len(blk))
+
+    def _history(self, blk: SampleBlock, steps: np.ndarray) -> list[tuple]:
+        """What the tracker takes of blk's samples, as arrays for all of them at once: per run
+        of samples on one leg, (first and end index in blk, leg, indices of its history
+        samples, their t, vehicle-frame nodes (lumped/frames.py), body radius, depth and top
+        tension, their distances to the leg's roots or None: convergence.distances, the
+        same arithmetic per sample as one at a time)."""
         k = len(blk)
         if k == 0:
-            return
-        if Xb is None:
-            Xb = frames.to_vehicle_block(blk.r, blk.vehicle_pos, blk.vehicle_heading)
+            return []
+        Xb = frames.to_vehicle_block(blk.r, blk.vehicle_pos, blk.vehicle_heading)
         leg = blk.leg
-        # runs of samples on one leg: [a, b)
         cuts = [0] + [int(i) + 1 for i in np.flatnonzero(leg[1:] != leg[:-1])] + [k]
-        pending = -1
+        runs = []
         for a, b in zip(cuts[:-1], cuts[1:]):
             li = int(leg[a])
-            if li != self.cur_leg:
-                self._leg_changed(li, float(blk.t[a]))
-                pending = -1
-            he = self.k_out * self._hist_every(li)
-            blk.convergence[a:b] = self.hist.measure
-            sel = a + np.flatnonzero(steps[a:b] % he == 0)
-            if not len(sel):
-                continue
-            t_ss, w = self._steady_start(li), self._window(li)
-            t = blk.t[sel]
-            ref, j = None, len(sel)
-            if self.path.legs[li].open_ended:
-                has = t >= t_ss - 1e-9  # from the leg's constant motion on: its reference
-                if has.any():
+            sel = a + np.flatnonzero(steps[a:b] % (self.k_out * self._hist_every(li)) == 0)
+            t, X = blk.t[sel], Xb[sel]
+            br, bd = blk.body_radius[sel], blk.body_depth[sel]
+            d = None
+            if len(sel) and self.path.legs[li].open_ended:
+                # from the leg's constant motion on: measured against its reference
+                has = t >= self._steady_start(li) - 1e-9
+                ref = self._reference(li) if has.any() else None
+                if ref is not None and ref.ok:
                     j = int(np.argmax(has))
-                    ref = self._reference(li)
-            self.hist.add_block(t, Xb[sel], blk.body_radius[sel], blk.body_depth[sel],
-                                blk.top_tension[sel], blk.tension[sel], ref, j, L, w)
-            pending = int(sel[-1])
+                    ten = blk.tension[sel[j:]]
+                    d = np.full((len(sel), len(ref.roots)), math.inf)
+                    d[j:] = np.stack([distances(rt, X[j:], ten, br[j:], bd[j:], self.length)
+                                      for rt in ref.roots], axis=1)
+            runs.append((a, b, li, sel, t, X, br, bd, blk.top_tension[sel], d))
+        return runs
+
+    def _add_history(self, blk: SampleBlock, runs: list[tuple], s0: int, s1: int) -> None:
+        """Samples s0..s1-1 of blk (one block) to the tracker (runs: _history of blk), leg
+        by leg (a new leg: _leg_changed), and the measure at the block's last history
+        sample."""
+        pending = -1
+        for a, b, li, sel, t, X, br, bd, tt, d in runs:
+            if b <= s0 or a >= s1:
+                continue
+            a0, b0 = max(a, s0), min(b, s1)
+            if li != self.cur_leg:
+                self._leg_changed(li, float(blk.t[a0]))
+                pending = -1
+            blk.convergence[a0:b0] = self.hist.measure
+            i0, i1 = np.searchsorted(sel, (a0, b0))
+            if i1 > i0:
+                self.hist.add_rows(t[i0:i1], X[i0:i1], br[i0:i1], bd[i0:i1], tt[i0:i1],
+                                   None if d is None else d[i0:i1], self._window(li))
+                pending = int(sel[i1 - 1])
         if pending >= 0:
             li = self.cur_leg
-            self.hist.evaluate(self._steady_start(li), self._window(li), L, self.options.tol)
-            blk.convergence[pending:] = self.hist.measure
+            self.hist.evaluate(self._steady_start(li), self._window(li), self.length,
+                               self.options.tol)
+            blk.convergence[pending:s1] = self.hist.measure
 
     def _tighten_step_tol(self, t: float) -> bool:
         """A leg stalled off its discrete steady state at time t (s; lumped/convergence.py
@@ -817,7 +837,8 @@ class Simulation:
             return ""
         lr.converged = verdict == "converged"
         lr.t_converged = t_now
-        self._settle(lr, self._last, verdict)
+        blk, i = self._last
+        self._settle(lr, blk.sub(i, i + 1), verdict)
         self.path = self.path.with_leg_end(self.cur_leg, t_now)
         if self.cur_leg == len(self.path.legs) - 1:
             lr.t_end = t_now
@@ -1042,17 +1063,15 @@ class Simulation:
         ns = ends[-1].samples
         steps = out_s[:ns].copy()
         batch = self._make_block(steps, out_r[:ns], out_v[:ns], out_t[:ns]) if ns else None
-        Xb = (frames.to_vehicle_block(batch.r, batch.vehicle_pos, batch.vehicle_heading)
-              if ns else None)
+        runs = self._history(batch, steps) if ns else []
         s0 = 0
         code, stop = K.OK, ""
         for e in ends:
             self.r, self.v, self.ist, self.step, code = e.r, e.v, e.ist, e.step, e.code
             path0, tol0 = self.path, self.stepper.tol(self.ist)
             if e.samples > s0:
-                blk = batch.sub(s0, e.samples)
-                self._update(blk, steps[s0:e.samples], Xb[s0:e.samples])
-                self._last = blk
+                self._add_history(batch, runs, s0, e.samples)
+                self._last = (batch, e.samples - 1)
             s0 = e.samples
             if code != K.OK:
                 break
