@@ -1030,11 +1030,15 @@ class Simulation:
     def _step_blocks(self, nsteps, nb, cap, out_r, out_v, out_t, out_s) -> list[_BlockEnd]:
         """Step up to nb blocks, the first of nsteps steps, each one stepper call exactly as
         if its samples were handled before the next (its samples at the next cap rows of the
-        out arrays); stop early at a blow-up, where the run stops (_next_block) or after
-        BATCH_SECONDS of wall time.  Returns each block's end (_BlockEnd: the state there)."""
+        out arrays); stop early at a blow-up, where the run stops (_next_block), at the
+        block the next leg starts in or after BATCH_SECONDS of wall time.  Returns each block's end (_BlockEnd: the state there)."""
         ends: list[_BlockEnd] = []
         s1 = 0
         w0 = time.perf_counter()
+        # a new leg resets the step tolerance (_leg_changed): the blocks after its start would
+        # be void if it was tightened, so a batch ends at the block the next leg starts in
+        starts = self.path.leg_starts[self.cur_leg + 1:self.cur_leg + 2]
+        t_next = starts[0] if starts and math.isfinite(starts[0]) else math.inf
         while True:
             code, done, ns = self.stepper.advance(
                 self.r, self.v, self.t_origin, self.step, nsteps, self.dt, self.k_out,
@@ -1045,7 +1049,8 @@ class Simulation:
             s1 += ns
             ends.append(_BlockEnd(code, s1, self.step, self.r.copy(), self.v.copy(),
                                   None if self.ist is None else self.ist.copy()))
-            if code != K.OK or len(ends) >= nb or time.perf_counter() - w0 > BATCH_SECONDS:
+            if code != K.OK or len(ends) >= nb or time.perf_counter() - w0 > BATCH_SECONDS \
+                    or self.t_origin + self.step * self.dt >= t_next:
                 return ends
             nsteps = self._next_block()
             if nsteps <= 0:
