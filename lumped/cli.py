@@ -47,7 +47,7 @@ def register(subparsers) -> None:
     g.add_argument("--stepper", choices=STEPPER_KEYS,
                    help="time stepper: implicit (TR-BDF2 with error control: the steps follow "
                         "the motion; default) or rk4 (the explicit reference: a fixed step at "
-                        "the axial stability limit; 16-70x slower on the default turn entry, "
+                        "the axial stability limit, far slower; how much depends on the case: "
                         "docs/internals.md)")
     g.add_argument("--step-tol", dest="step_tol", metavar="X",
                    help="implicit stepper: local error per step, fraction of the cable length "
