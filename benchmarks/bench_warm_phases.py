@@ -4,7 +4,7 @@ Runs one command in a new process with a warm compile cache and prints the CPU t
 (``time.process_time``: all threads, so the sinks' writer threads count too; and
 ``time.thread_time``: the main thread's alone, the part no second core can take over; CPU
 rather than wall because on a shared machine the wall time of the same work drifts by 2-3x
-with the load) of: the floor (``import numpy, numba``, the first thing done), importing rerun (the .rrd
+with the load), and how often each function was called, of: the floor (``import numpy, numba``, the first thing done), importing rerun (the .rrd
 sink's import, simulate only), and the functions below, each with its callees.  The numba
 cache loads of a dispatcher land in the function that first calls it (numba's own first-use
 set-up, ~0.2-0.3 s, in the very first one).  Functions are wrapped only for timing; the
@@ -74,10 +74,10 @@ MAIN = threading.main_thread()
 def clocks():
     return time.process_time(), time.thread_time()
 
-def add(key, c0):
+def add(key, c0, calls=0):
     p, m = clocks()
-    a, b = T.get(key, (0.0, 0.0))
-    T[key] = (a + p - c0[0], b + m - c0[1])
+    a, b, n = T.get(key, (0.0, 0.0, 0))
+    T[key] = (a + p - c0[0], b + m - c0[1], n + calls)
 
 c0 = clocks()
 import numpy, numba
@@ -100,7 +100,7 @@ def wrap(modname, qual):
         try:
             return f(*a, **k)
         finally:
-            add(qual, c)
+            add(qual, c, 1)
     setattr(obj, name, w)
     # modules that imported it by name
     for m in list(sys.modules.values()):
@@ -119,7 +119,7 @@ for modname, qual in PH:
 c = clocks()
 rc = cli.main(CMD)
 add("command (cli.main)", c)
-T["whole process"] = clocks()
+T["whole process"] = (*clocks(), 0)
 print(json.dumps({"rc": rc, "T": T}))
 '''
 
@@ -170,17 +170,20 @@ def main() -> int:
         v = [r[key][col] for r in rs if key in r]
         return f"{min(v):6.3f} / {statistics.median(v):6.3f}" if v else f"{'-':>15s}"
 
-    head = "".join(f"  {who + ' all threads':>17s}  {who + ' main thread':>17s}" for who in installs)
+    head = "".join(f"  {who + ' all threads':>17s}  {who + ' main thread':>17s}  calls"
+                   for who in installs)
     print(f"  {'':36s}{head}")
     for key in keys + ["above the floor"]:
         row = ""
         for who in installs:
             rs = runs[who]
             if key == "above the floor":
-                rs = [dict(r, **{key: [w - f for w, f in zip(r["whole process"],
-                                                          r["floor: import numpy, numba"])]})
+                rs = [dict(r, **{key: [w - f for w, f in zip(r["whole process"][:2],
+                                                          r["floor: import numpy, numba"][:2])]})
                       for r in rs]
-            row += f"  {fig(rs, key, 0):>17s}  {fig(rs, key, 1):>17s}"
+            n = [r[key][2] for r in rs if key in r and len(r[key]) > 2]
+            row += (f"  {fig(rs, key, 0):>17s}  {fig(rs, key, 1):>17s}  "
+                    f"{(str(min(n)) if n and min(n) else ''):>5s}")
         label = "above the floor (whole - floor)" if key == "above the floor" else key
         print(f"  {label:36s}{row}")
     return 0
