@@ -46,13 +46,13 @@ def _memcpy(typingctx, dst, dst_off, src, src_off, nbytes):
     return sig, codegen
 
 
-@njit(inline="always")
+@njit
 def _put_u64(out, p, x):
     for j in range(8):
         out[p + j] = (x >> (8 * j)) & 0xFF
 
 
-@njit(inline="always")
+@njit
 def _put_varint(out, p, x):
     u = np.uint64(x)
     while u >= 0x80:
@@ -63,7 +63,7 @@ def _put_varint(out, p, x):
     return p + 1
 
 
-@njit(inline="always")
+@njit
 def _varint_len(x):
     u = np.uint64(x)
     n = 1
@@ -207,7 +207,7 @@ def _put_secs(out, p, ns):
     return p
 
 
-@njit(inline="always")
+@njit
 def _head(out, p, ch, lt):
     """An MCAP Message record header at p (its length is filled in by _end); returns p after."""
     out[p] = 5
@@ -220,12 +220,12 @@ def _head(out, p, ch, lt):
     return p + RECORD_HEAD
 
 
-@njit(inline="always")
+@njit
 def _end(out, start, p):
     _put_u64(out, start + 1, p - start - 9)  # record length after opcode + length
 
 
-@njit(inline="always")
+@njit
 def _lit(out, p, lits, lit_off, j):
     a = lit_off[j, 0]
     b = lit_off[j, 1]
@@ -237,7 +237,7 @@ def _lit(out, p, lits, lit_off, j):
     return p + b
 
 
-@njit(inline="always")
+@njit
 def _raw(out, p, src, i, a, c):
     """Bytes [a, a+c) of row i of the C-contiguous uint8 matrix src."""
     if c <= 16:
@@ -248,7 +248,7 @@ def _raw(out, p, src, i, a, c):
     return p + c
 
 
-@njit(inline="always")
+@njit
 def _ts(out, p, sec, nsec):
     """Protobuf field 1, google.protobuf.Timestamp {1: sec, 2: nsec} (both always written)."""
     out[p] = 0x0A
@@ -259,7 +259,7 @@ def _ts(out, p, sec, nsec):
     return _put_varint(out, p + 1, nsec)
 
 
-@njit(inline="always")
+@njit
 def _node_tension(ten, i, a, n):
     """Node a's tension (N) of sample i: the end nodes take their segment's, inner nodes the
     mean of their two segments (schemas.node_tension)."""
@@ -270,7 +270,7 @@ def _node_tension(ten, i, a, n):
     return 0.5 * (ten[i, a] + ten[i, a - 1])
 
 
-@njit(inline="always")
+@njit
 def _colour_index(tn, scale, steps):
     """Row of the colour table for tension tn (schemas.tension_rgba)."""
     x = tn / scale
@@ -280,7 +280,7 @@ def _colour_index(tn, scale, steps):
     return 0 if y <= 0.0 else (steps if y >= steps else int(y))
 
 
-@njit(inline="always")
+@njit
 def _json_stamp(out, p, lits, lit_off, j, sec, nsec):
     """Pieces j, j+1, j+2 around the "timestamp" object's sec and nsec."""
     p = _lit(out, p, lits, lit_off, j)
@@ -290,7 +290,7 @@ def _json_stamp(out, p, lits, lit_off, j, sec, nsec):
     return _lit(out, p, lits, lit_off, j + 2)
 
 
-@njit(inline="always")
+@njit
 def _json_numbers(out, p, lits, lit_off, j, js, i, col, count, p10):
     """count members: piece j + m (the key), then js[i, col + m] like %.9g."""
     for m in range(count):

@@ -116,16 +116,45 @@ if "numba.np.arraymath" not in sys.modules:
 
 import numba  # noqa: E402  (must come after NUMBA_CACHE_DIR is set)
 from numba.core import event as _event  # noqa: E402
+from numba.core import types as _types  # noqa: E402
+from numba.core.registry import CPUDispatcher  # noqa: E402
 
 CACHE_DIR = os.environ.get("NUMBA_CACHE_DIR", "<beside the sources>")
 
 
+class _TypeDispatcher(CPUDispatcher):
+    """numba's dispatcher, with one specialization per argument *type* when called from
+    compiled code.  numba types a constant argument as a literal (``Literal[bool](True)``,
+    ``Literal[int](7)``) and compiles the callee -- with all of its own callees re-linked and
+    re-optimized -- once per distinct constant: the implicit Jacobians called with the flags
+    (False, True) by the steady state and (True, False) by the stepper and the linearization
+    were compiled twice each, the MCAP encoder's literal-piece helper 13 times.  Here a call
+    from compiled code compiles the non-literal signature (the same code, the branch on the
+    value taken at run time), so every caller shares one specialization.  Calls from Python
+    are typed without literals anyway."""
+
+    def get_call_template(self, args, kws):
+        args = tuple(_types.unliteral(a) for a in args)
+        kws = {k: _types.unliteral(v) for k, v in kws.items()}
+        return super().get_call_template(args, kws)
+
+
+def _typed(disp):
+    if type(disp) is CPUDispatcher:
+        disp.__class__ = _TypeDispatcher
+    return disp
+
+
 def njit(*args, **kwargs):
-    """numba.njit with cache=True by default (fastmath off: results must be reproducible)."""
+    """numba.njit with cache=True by default (fastmath off: results must be reproducible) and
+    one specialization per argument type (:class:`_TypeDispatcher`)."""
     kwargs.setdefault("cache", True)
     if args and callable(args[0]) and len(args) == 1 and not kwargs.get("_sig"):
-        return numba.njit(cache=kwargs["cache"])(args[0])
-    return numba.njit(*args, **kwargs)
+        return _typed(numba.njit(cache=kwargs["cache"])(args[0]))
+    deco = numba.njit(*args, **kwargs)
+    if isinstance(deco, CPUDispatcher):  # njit(signature, ...)(fn) returns the decorator
+        return _typed(deco)
+    return lambda fn: _typed(deco(fn))
 
 
 # ----------------------------------------------------------------------------- compile report
