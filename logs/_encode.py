@@ -467,7 +467,7 @@ def encode_scene(out, lits, lit_off, cs, cs_off, sec, nsec, r, ten, i, ramp, sca
         ci = _colour_index(_node_tension(ten, i, a, n), scale, steps)
         for c in range(3):
             p = _lit(out, p, lits, lit_off, LS_R + c)
-            v = ramp[ci, c]
+            v = np.int64(ramp[ci, c])  # an int64 index: _lit's one specialization
             p = _lit(out, p, cs, cs_off, v)
         p = _lit(out, p, lits, lit_off, LS_CEND)
     return _lit(out, p, lits, lit_off, LS_TAIL)

@@ -52,6 +52,10 @@ _GL_X = np.array([-0.9061798459386640, -0.5384693101056831, 0.0, 0.5384693101056
                   0.9061798459386640])
 _GL_W = np.array([0.2369268850561891, 0.4786286704993665, 0.5688888888888889,
                   0.4786286704993665, 0.2369268850561891])
+# read-only, as compiled code sees a global array: _gl_int then has one specialization whether
+# _build_table (called from Python with these) or vehicle_state (reading the globals) calls it
+_GL_X.setflags(write=False)
+_GL_W.setflags(write=False)
 
 LEG_KINDS = ("straight", "turn", "track")
 TABLE_STEP = 0.25  # s, spacing of the position table in ramp pieces

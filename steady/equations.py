@@ -126,8 +126,8 @@ def rhs(s, y, p, dy):
         curv = 1.0 / R
     vn = abs(V * sphi)
     vt = V * cphi
-    fn = F.normal_drag(vn, d, rho, mu, p[P_CDLAW], p[P_CD])
-    ft = F.tangential_drag(vt, vn, d, rho, mu, p[P_CTLAW], p[P_CT])
+    fn = F.normal_drag(vn, d, rho, mu, int(p[P_CDLAW]), p[P_CD])
+    ft = F.tangential_drag(vt, vn, d, rho, mu, int(p[P_CTLAW]), p[P_CT])
     fs = F.side_force(vn, vt, d, rho, mu, p[P_KS], p[P_LAY])
     ma = p[P_MA]
     if p[P_ADDED] == ADDED_MORISON:  # f_a = m_a W^2 R (b sin(psi) + n cos(psi) cos(phi))
@@ -360,7 +360,7 @@ def body_end(r0, bp, p):
         v = p[P_OMEGA] * r0
         cen = bp[B_MB] * r0 * p[P_OMEGA] ** 2
         y[3] = r0
-    drag = F.body_drag(v, bp[B_RHO], bp[B_MU], bp[B_LAW], bp[B_CDA], bp[B_DREF])
+    drag = F.body_drag(v, bp[B_RHO], bp[B_MU], int(bp[B_LAW]), bp[B_CDA], bp[B_DREF])
     w_eff = bp[B_WB] + 0.5 * bp[B_RHO] * bp[B_CLA] * v * v
     y[2] = math.atan2(w_eff, -cen)
     y[1] = math.atan2(math.sqrt(w_eff * w_eff + cen * cen), drag)

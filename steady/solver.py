@@ -210,13 +210,13 @@ def r0_bounds(st: _Setup) -> tuple[float, float]:
             [st.bp] + [r for r in st.line[2] if r[E.JB_HAS] == 1.0]
         rows = [st.p] if st.line is None else list(st.line[0])
         t_star = sum(math.hypot(abs(b[E.B_WB]), b[E.B_MB] * om * om * rmax)
-                     + F.body_drag(v, b[E.B_RHO], b[E.B_MU], b[E.B_LAW], b[E.B_CDA],
+                     + F.body_drag(v, b[E.B_RHO], b[E.B_MU], int(b[E.B_LAW]), b[E.B_CDA],
                                    b[E.B_DREF]) for b in bodies)
         t_star += l_ * max(abs(p[E.P_W]) + p[E.P_M] * om * om * rmax
-                           + F.normal_drag(v, p[E.P_D], p[E.P_RHO], p[E.P_MU], p[E.P_CDLAW],
+                           + F.normal_drag(v, p[E.P_D], p[E.P_RHO], p[E.P_MU], int(p[E.P_CDLAW]),
                                            p[E.P_CD])
                            + abs(F.tangential_drag(v, v, p[E.P_D], p[E.P_RHO], p[E.P_MU],
-                                                   p[E.P_CTLAW], p[E.P_CT])) for p in rows)
+                                                   int(p[E.P_CTLAW]), p[E.P_CT])) for p in rows)
         inv_ea = max(p[E.P_INV_EA] for p in rows)
         l_ = l_ * (1.0 + min(t_star * inv_ea, 1.0))
     hi = st.r_vehicle + l_
