@@ -570,6 +570,7 @@ def _build(args, over):
     else:
         sc = scenario_from_args(args)
         opts = options_from_section(sc.sections.get("lumped", {}), **over)
+        _precompile(args, opts)
         psec = dict(sc.sections.get("path", {}))
         if args.start is not None:
             psec["start"] = args.start
@@ -585,6 +586,17 @@ def _build(args, over):
         title = case_title(sc.raw, sc.source_name)
     _check_run_length(sim, getattr(args, "yes", False))
     return sim, title
+
+
+def _precompile(args, opts) -> None:
+    """A first run: the implicit stepper's block and the log encoders compile in second
+    processes while this one compiles and solves the initial state (towline/precompile.py)."""
+    from towline.precompile import start
+
+    jobs = ["implicit"] if opts.stepper == "implicit" else []
+    if not args.no_logs or args._live is not None:
+        jobs.append("logs")
+    start(*jobs)
 
 
 def _note_output_interval(sim) -> None:

@@ -326,6 +326,10 @@ def run_steady(args) -> int:
     import towline.steady.solver as S
 
     nst = _stability_n(args)
+    if nst:
+        from towline.precompile import start
+
+        start("stability")  # a first run: compiled by a second process meanwhile
     S.setup(sc.system, options)  # option/system compatibility (e.g. --elastic needs cable.EA)
     res = S.solve(sc.system, options)
     stab = solution_stability(sc.system, res.solutions, nst) if nst and res.solutions else []

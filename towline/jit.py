@@ -138,6 +138,26 @@ class _TypeDispatcher(CPUDispatcher):
         kws = {k: _types.unliteral(v) for k, v in kws.items()}
         return super().get_call_template(args, kws)
 
+    def _compile_for_args(self, *args, **kws):
+        # a call from Python that finds no compiled specialization: if a second process is
+        # compiling this kernel into the cache (towline/precompile.py), wait for it first,
+        # so that numba loads the kernel from the cache instead of compiling it again
+        if PENDING:
+            wait = PENDING.pop(kernel_name(self.py_func), None)
+            if wait is not None:
+                wait()
+        return super()._compile_for_args(*args, **kws)
+
+
+#: kernel name (module.qualname, as :func:`kernel_name`) -> a function that waits until a
+#: second process has compiled it into the cache (filled by towline/precompile.py)
+PENDING: dict = {}
+
+
+def kernel_name(fn) -> str:
+    """``module.qualname`` of a kernel's Python function, without the leading ``towline.``."""
+    return f"{fn.__module__.removeprefix('towline.')}.{fn.__qualname__}"
+
 
 def _typed(disp):
     if type(disp) is CPUDispatcher:
@@ -182,8 +202,7 @@ class _CompileWatch(_event.Listener):
         self.t_start = now
         disp = (event.data or {}).get("dispatcher")
         fn = getattr(disp, "py_func", None)
-        name = (f"{fn.__module__.removeprefix('towline.')}.{fn.__qualname__}" if fn is not None
-                else "kernel")
+        name = kernel_name(fn) if fn is not None else "kernel"
         with self._lock:
             self.kernels += 1
             self.current = name
@@ -259,6 +278,21 @@ def compile_seconds() -> float:
     """Seconds this process has spent compiling kernels (loads from the cache not counted):
     0 with a warm cache.  Differences of two calls time a stretch of work."""
     return _WATCH.seconds
+
+
+def waited(seconds: float, what: str) -> None:
+    """Count seconds spent waiting for a second process compiling ``what`` as compile time,
+    and say so in the first-run message."""
+    _WATCH.seconds += seconds
+    with _WATCH._lock:
+        if _WATCH.stream is not None and seconds >= 0.05:
+            if _WATCH.t_first is None:
+                _WATCH.t_first = time.perf_counter() - seconds
+                _WATCH._write(f"towline: compiling the numerical kernels (first run only; cached "
+                              f"in {CACHE_DIR} for the next runs)\n")
+            _WATCH._write(("\r\033[K" if _WATCH._tty() else "") +
+                          f"  {what}: compiled by a second process (waited {seconds:.1f} s)"
+                          + ("" if _WATCH._tty() else "\n"))
 
 
 def report_compiles(stream=None) -> None:
