@@ -7,6 +7,8 @@ anything.  Figures (new processes, wall time, min and median of several repeats)
 - ``towline simulate`` of the default case with its logs (MCAP + Rerun), warm cache, with the
   default stepper and with ``--stepper implicit``;
 - the first run of each with an empty compile cache (NUMBA_CACHE_DIR a fresh temp folder),
+  its CPU seconds (user + system of the command and of the process it compiles in beside
+  it, towline/precompile.py: on a loaded machine the wall time says more about the load),
   and what it compiled, kernel by kernel (towline.jit's report on stderr).
 
 Targets: steady <= 0.4 s above the floor warm; simulate <= 1.5 s above the floor warm; cold
@@ -14,12 +16,20 @@ steady <= 10 s; cold simulate <= 20 s.  Wall times on a shared machine drift by 
 each figure is printed beside the floor of the same run, and as its excess over it.
 
     python benchmarks/bench_latency.py [--repeats 5] [--cold-repeats 1] [--skip-cold]
+                                       [--cold-serial]
+
+The cold runs hand kernels to a second process (TOWLINE_PRECOMPILE=1; by itself a command
+does that only when a core is idle); --cold-serial adds the same cold runs with everything
+compiled in the command's own process (TOWLINE_PRECOMPILE=0), for comparison.  Each cold run's
+CPU seconds are split into the command's and its second processes' (each child writes its
+own into the cache): on two idle cores the run's compiling takes about the larger of them.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -38,10 +48,23 @@ def towline_exe() -> list[str]:
     return [str(exe)] if exe.exists() else [sys.executable, "-m", "towline"]
 
 
+def _cpu_children() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+CPU: dict[int, float] = {}  # id(CompletedProcess) -> its CPU seconds (with its own children)
+
+
 def timed(cmd: list[str], env: dict[str, str], cwd: str) -> tuple[float, subprocess.CompletedProcess]:
+    """Wall seconds of cmd; its CPU seconds (user + system, with the processes it waited for:
+    a first run's compiling child) in CPU[id(result)]."""
+    c = _cpu_children()
     t = time.perf_counter()
     p = subprocess.run(cmd, env=env, cwd=cwd, capture_output=True, text=True)
-    return time.perf_counter() - t, p
+    dt = time.perf_counter() - t
+    CPU[id(p)] = _cpu_children() - c
+    return dt, p
 
 
 def check(p: subprocess.CompletedProcess, what: str) -> None:
@@ -56,6 +79,8 @@ def main() -> int:
     ap.add_argument("--cold-repeats", type=int, default=1,
                     help="cold repeats of each (default 1; each compiles everything)")
     ap.add_argument("--skip-cold", action="store_true", help="warm figures only")
+    ap.add_argument("--cold-serial", action="store_true",
+                    help="also the cold runs in one process (TOWLINE_PRECOMPILE=0)")
     a = ap.parse_args()
 
     tl = towline_exe()
@@ -81,18 +106,30 @@ def main() -> int:
             dt, p = timed(cmd, env, work)
             check(p, name)
             warm[name].append(dt)
-    cold: dict[str, list[float]] = {"floor": [], "steady": [], "simulate": []}
+    cold_names = ["steady", "simulate"] + (["steady1", "simulate1"] if a.cold_serial else [])
+    cold: dict[str, list[float]] = {k: [] for k in ["floor"] + cold_names}
+    cold_cpu: dict[str, list[float]] = {k: [] for k in cold_names}
+    cold_child: dict[str, list[float]] = {k: [] for k in cold_names}
     kernels: dict[str, list[str]] = {}  # the cold runs' compile report (towline.jit), per kernel
     if not a.skip_cold:
         for _ in range(a.cold_repeats):
-            for name in ("steady", "simulate"):
+            for name in cold_names:
                 cache = tempfile.mkdtemp(prefix="towline-cold-cache-")
+                # the second process always (it starts by itself only with a core to spare:
+                # towline/precompile.py), or none
+                cenv = dict(env, NUMBA_CACHE_DIR=cache,
+                            TOWLINE_PRECOMPILE="0" if name.endswith("1") else "1")
                 try:
-                    dt, p = timed(cases[name], dict(env, NUMBA_CACHE_DIR=cache), work)
+                    dt, p = timed(cases[name.rstrip("1")], cenv, work)
                     check(p, f"cold {name}")
                     cold[name].append(dt)
+                    cold_cpu[name].append(CPU[id(p)])
+                    # the CPU seconds of each child (written in its group's marker)
+                    cold_child[name].append(sum(float(f.read_text() or 0.0) for f in
+                                                Path(cache).glob("precompiled-*")))
                     kernels[name] = [ln.strip() for ln in p.stderr.splitlines()
-                                     if ln.strip().startswith("kernel ")]
+                                     if ln.strip().startswith("kernel ")
+                                     or "second process" in ln]
                 finally:
                     shutil.rmtree(cache, ignore_errors=True)
             cold["floor"].append(timed(floor_cmd, env, work)[0])
@@ -113,12 +150,22 @@ def main() -> int:
         print(f"  warm   {label:<35s}{mn:6.2f} / {md:6.2f}   above floor {ex:5.2f} / "
               f"{md - fmed:5.2f}   target <= {TARGETS.get(name, TARGETS['simulate']):.1f}  {ok}")
     if not a.skip_cold:
-        for name, label in (("steady", "towline steady"), ("simulate", "towline simulate")):
+        labels = [("steady", "towline steady"), ("simulate", "towline simulate")]
+        if a.cold_serial:
+            labels += [("steady1", "  steady, one process"),
+                       ("simulate1", "  simulate, one process")]
+        for name, label in labels:
             t = cold[name]
             mn = min(t)
-            ok = "ok" if mn <= COLD_TARGETS[name] else "MISSED"
+            ok = "ok" if mn <= COLD_TARGETS[name.rstrip("1")] else "MISSED"
             print(f"  cold   {label:<35s}{mn:6.2f}{'':9s}above floor {mn - fmin:5.2f}"
-                  f"{'':8s}target <= {COLD_TARGETS[name]:.0f} (whole run)  {ok}")
+                  f"{'':8s}target <= {COLD_TARGETS[name.rstrip('1')]:.0f} (whole run)  {ok}")
+            k = cold_cpu[name].index(min(cold_cpu[name]))
+            ch = cold_child[name][k]
+            split = (f"; command {cold_cpu[name][k] - ch:.2f} + second processes {ch:.2f}"
+                     if ch else "")
+            print(f"         {'':35s}CPU {cold_cpu[name][k]:6.2f} s (user + system, every "
+                  f"process of the run{split})")
         for name in ("steady", "simulate"):
             print(f"  cold {name}: what it compiled (the first run's report on stderr)")
             for ln in kernels.get(name, []):

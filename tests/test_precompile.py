@@ -50,6 +50,12 @@ def test_nothing_starts_when_switched_off_or_warm(tmp_path, monkeypatch):
     assert not PC.enabled()
     monkeypatch.setattr(PC, "_cores", lambda: 2)
     assert PC.enabled()
+    monkeypatch.delenv("TOWLINE_PRECOMPILE")  # automatic: only with a core to spare
+    monkeypatch.setattr(os, "getloadavg", lambda: (1.8, 1.0, 1.0))
+    assert not PC.enabled()
+    monkeypatch.setattr(os, "getloadavg", lambda: (0.6, 1.0, 1.0))
+    assert PC.enabled()
+    monkeypatch.setenv("TOWLINE_PRECOMPILE", "1")
     for g in PC.KERNELS:  # every group's marker: the cache has them
         PC._marker(g).write_text("")
     assert PC.start("stability", "implicit+logs") == []
@@ -81,7 +87,7 @@ def test_cold_steady_same_output_with_a_second_process(tmp_path):
     out = {}
     for flag in ("0", "1"):
         cache = tmp_path / f"cache{flag}"
-        env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), TOWLINE_PRECOMPILE=flag)
+        env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), TOWLINE_PRECOMPILE=flag)  # 1: always
         p = subprocess.run([sys.executable, "-m", "towline", "steady"], cwd=tmp_path, env=env,
                            capture_output=True, text=True, timeout=900)
         assert p.returncode == 0, p.stderr

@@ -12,8 +12,9 @@ and numba loads the kernel from the cache instead of compiling it again.  The co
 the same either way (same source, same argument types).
 
 Nothing is started with a warm cache (a marker per group in the cache folder says the group
-was compiled there), with one usable core, without a cache folder in NUMBA_CACHE_DIR, or
-with TOWLINE_PRECOMPILE=0.  A child that fails or is slow only costs time: after waiting (at
+was compiled there), with one usable core, without a cache folder in NUMBA_CACHE_DIR, on a
+machine without a core to spare (load average above cores - 1: the child would only compete
+with the command) unless TOWLINE_PRECOMPILE=1, or with TOWLINE_PRECOMPILE=0.  A child that fails or is slow only costs time: after waiting (at
 most WAIT_LIMIT seconds) the command compiles what it still lacks itself.
 """
 
@@ -94,12 +95,25 @@ def _cores() -> int:
         return os.cpu_count() or 1
 
 
+def _idle_core(cores: int) -> bool:
+    """A core to spare: the load average of the last minute is at least one below the number
+    of cores.  On a machine already busy the child would only compete with this process."""
+    try:
+        return os.getloadavg()[0] <= cores - 1.0
+    except OSError:  # pragma: no cover
+        return True
+
+
 def enabled() -> bool:
     """Whether a second process may compile: a cache folder in NUMBA_CACHE_DIR (towline.jit's
     choice or the user's; the child inherits it, so it writes where this process reads), two
-    cores or more, TOWLINE_PRECOMPILE not 0."""
-    return (os.environ.get("TOWLINE_PRECOMPILE", "1") != "0"
-            and bool(os.environ.get("NUMBA_CACHE_DIR")) and _cores() >= 2)
+    cores or more, and TOWLINE_PRECOMPILE: unset, a core to spare (:func:`_idle_core`); 1,
+    always; 0, never."""
+    mode = os.environ.get("TOWLINE_PRECOMPILE", "")
+    if mode == "0" or not os.environ.get("NUMBA_CACHE_DIR"):
+        return False
+    cores = _cores()
+    return cores >= 2 and (mode == "1" or _idle_core(cores))
 
 
 def start(*jobs: str) -> list[str]:
@@ -164,7 +178,8 @@ def compile_groups(groups) -> None:
     for g in groups:
         for module, name, sig in table[g]:
             getattr(importlib.import_module(module), name).compile(sig)
-        _marker(g).write_text("")
+        # the marker holds this process's CPU seconds so far (benchmarks/bench_latency.py)
+        _marker(g).write_text(f"{time.process_time():.3f}\n")
 
 
 if __name__ == "__main__":
