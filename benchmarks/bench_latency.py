@@ -109,7 +109,7 @@ def main() -> int:
     cold_names = ["steady", "simulate"] + (["steady1", "simulate1"] if a.cold_serial else [])
     cold: dict[str, list[float]] = {k: [] for k in ["floor"] + cold_names}
     cold_cpu: dict[str, list[float]] = {k: [] for k in cold_names}
-    cold_child: dict[str, list[float]] = {k: [] for k in cold_names}
+    cold_child: dict[str, list[list[float]]] = {k: [] for k in cold_names}
     kernels: dict[str, list[str]] = {}  # the cold runs' compile report (towline.jit), per kernel
     if not a.skip_cold:
         for _ in range(a.cold_repeats):
@@ -125,8 +125,8 @@ def main() -> int:
                     cold[name].append(dt)
                     cold_cpu[name].append(CPU[id(p)])
                     # the CPU seconds of each child (written in its group's marker)
-                    cold_child[name].append(sum(float(f.read_text() or 0.0) for f in
-                                                Path(cache).glob("precompiled-*")))
+                    cold_child[name].append([float(f.read_text() or 0.0) for f in
+                                             sorted(Path(cache).glob("precompiled-*"))])
                     kernels[name] = [ln.strip() for ln in p.stderr.splitlines()
                                      if ln.strip().startswith("kernel ")
                                      or "second process" in ln]
@@ -162,8 +162,8 @@ def main() -> int:
                   f"{'':8s}target <= {COLD_TARGETS[name.rstrip('1')]:.0f} (whole run)  {ok}")
             k = cold_cpu[name].index(min(cold_cpu[name]))
             ch = cold_child[name][k]
-            split = (f"; command {cold_cpu[name][k] - ch:.2f} + second processes {ch:.2f}"
-                     if ch else "")
+            split = (f"; command {cold_cpu[name][k] - sum(ch):.2f} + second processes "
+                     + " + ".join(f"{c:.2f}" for c in ch) if ch else "")
             print(f"         {'':35s}CPU {cold_cpu[name][k]:6.2f} s (user + system, every "
                   f"process of the run{split})")
         for name in ("steady", "simulate"):
