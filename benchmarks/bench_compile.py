@@ -11,6 +11,7 @@ the wall time of the same work drifts by 2-3x with the load.
 
     python benchmarks/bench_compile.py steady [--top 25]
     python benchmarks/bench_compile.py simulate [--top 25]
+    python benchmarks/bench_compile.py            # both
 """
 
 from __future__ import annotations
@@ -72,12 +73,19 @@ print(json.dumps({"rc": rc, "rows": [[k, own[k], llvm[k], count[k]] for k in own
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("command", choices=("steady", "simulate"))
+    ap.add_argument("command", nargs="?", choices=("steady", "simulate"),
+                    help="the command (default: both, one after the other)")
     ap.add_argument("--top", type=int, default=25, help="rows to print (default 25)")
     a = ap.parse_args()
+    for command in ([a.command] if a.command else ["steady", "simulate"]):
+        report(command, a.top)
+    return 0
+
+
+def report(command: str, top: int) -> None:
     work = tempfile.mkdtemp(prefix="towline-bench-compile-")
     cache = os.path.join(work, "cache")
-    argv = ["steady"] if a.command == "steady" else \
+    argv = ["steady"] if command == "steady" else \
         ["simulate", "--out", os.path.join(work, "run"), "--no-progress"]
     env = dict(os.environ, NUMBA_CACHE_DIR=cache, TOWLINE_PRECOMPILE="0")
     try:
@@ -86,20 +94,19 @@ def main() -> int:
     finally:
         shutil.rmtree(work, ignore_errors=True)
     if p.returncode != 0 or not p.stdout.strip():
-        raise SystemExit(f"towline {a.command} failed: {p.stderr.strip()[-300:]}")
+        raise SystemExit(f"towline {command} failed: {p.stderr.strip()[-300:]}")
     d = json.loads(p.stdout.strip().splitlines()[-1])
     rows = sorted(d["rows"], key=lambda r: -r[1])
     total = sum(r[1] for r in rows)
-    print(f"towline {a.command}, empty cache, one process: {len(rows)} dispatchers, "
+    print(f"towline {command}, empty cache, one process: {len(rows)} dispatchers, "
           f"{sum(r[3] for r in rows)} specializations, {total:.1f} CPU s compiling")
     print(f"  {'own CPU s':>9s}  {'LLVM':>5s}  {'x':>3s}  dispatcher")
-    for name, sec, lt, n in rows[:a.top]:
+    for name, sec, lt, n in rows[:top]:
         print(f"  {sec:9.2f}  {lt:5.2f}  {n:3d}  {name}")
-    rest = rows[a.top:]
+    rest = rows[top:]
     if rest:
         print(f"  {sum(r[1] for r in rest):9.2f}  {sum(r[2] for r in rest):5.2f}  "
               f"{sum(r[3] for r in rest):3d}  the other {len(rest)}")
-    return 0
 
 
 if __name__ == "__main__":
