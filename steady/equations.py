@@ -177,19 +177,19 @@ def rhs(s, y, p, dy):
         vdb = vz * spsi  # V.b, (5c)
         vt = vx * cphi + vz * cpsi * sphi  # V.tau, (5a)
         vn = math.sqrt(vdn * vdn + vdb * vdb)
-        ft = F.tangential_drag(vt, vn, d, rho, mu, p[P_CTLAW], p[P_CT])
+        ft = F.tangential_drag(vt, vn, d, rho, mu, int(p[P_CTLAW]), p[P_CT])
         fn = 0.0
         fs = 0.0
         if vn > 0.0:
-            f_n = F.normal_drag(vn, d, rho, mu, p[P_CDLAW], p[P_CD])
+            f_n = F.normal_drag(vn, d, rho, mu, int(p[P_CDLAW]), p[P_CD])
             f_s = F.side_force(vn, vt, d, rho, mu, p[P_KS], p[P_LAY])
             fn = (-f_n * vdn + f_s * vdb) / vn  # F_n in place of f_n in (31)
             fs = (-f_n * vdb - f_s * vdn) / vn  # F_b in place of f_s in (32)
     else:
         vn = abs(V * sphi)
         vt = V * cphi
-        fn = F.normal_drag(vn, d, rho, mu, p[P_CDLAW], p[P_CD])
-        ft = F.tangential_drag(vt, vn, d, rho, mu, p[P_CTLAW], p[P_CT])
+        fn = F.normal_drag(vn, d, rho, mu, int(p[P_CDLAW]), p[P_CD])
+        ft = F.tangential_drag(vt, vn, d, rho, mu, int(p[P_CTLAW]), p[P_CT])
         fs = F.side_force(vn, vt, d, rho, mu, p[P_KS], p[P_LAY])
     ma = p[P_MA]
     if p[P_ADDED] == ADDED_MORISON:  # f_a = m_a W^2 R (b sin(psi) + n cos(psi) cos(phi))
@@ -416,7 +416,7 @@ def body_end(r0, bp, p):
     if p[P_MODE] == MODE_FLOW:  # drag along V at the body's depth D: T0 tau0 = J w_eff + D V/|V|
         vx, vz = flow_velocity(p, 0.0)
         v = math.sqrt(vx * vx + vz * vz)
-        drag = F.body_drag(v, p[P_RHO], p[P_MU], bp[B_LAW], bp[B_CDA], bp[B_DREF])
+        drag = F.body_drag(v, p[P_RHO], p[P_MU], int(bp[B_LAW]), bp[B_CDA], bp[B_DREF])
         w_eff = bp[B_WB] + 0.5 * p[P_RHO] * bp[B_CLA] * v * v
         dx = drag * vx / v if v > 0.0 else 0.0
         dz = drag * vz / v if v > 0.0 else 0.0
@@ -432,7 +432,7 @@ def body_end(r0, bp, p):
         v = p[P_OMEGA] * r0
         cen = bp[B_MB] * r0 * p[P_OMEGA] ** 2
         y[3] = r0
-    drag = F.body_drag(v, p[P_RHO], p[P_MU], bp[B_LAW], bp[B_CDA], bp[B_DREF])
+    drag = F.body_drag(v, p[P_RHO], p[P_MU], int(bp[B_LAW]), bp[B_CDA], bp[B_DREF])
     w_eff = bp[B_WB] + 0.5 * p[P_RHO] * bp[B_CLA] * v * v
     y[2] = math.atan2(w_eff, -cen)
     y[1] = math.atan2(math.sqrt(w_eff * w_eff + cen * cen), drag)

@@ -116,6 +116,8 @@ if "numba.np.arraymath" not in sys.modules:
 
 import numba  # noqa: E402  (must come after NUMBA_CACHE_DIR is set)
 from numba.core import event as _event  # noqa: E402
+from numba.core import types as _types  # noqa: E402
+from numba.core.registry import CPUDispatcher  # noqa: E402
 
 # numba reads NUMBA_CACHE_DIR once, when numba.core.config is first imported: a module that
 # imported numba before this one (lumped/kernel.py needs numba.types, for example) left it
@@ -127,12 +129,59 @@ if _dir is not None and not numba.config.CACHE_DIR:
 CACHE_DIR = os.environ.get("NUMBA_CACHE_DIR", "<beside the sources>")
 
 
+class _TypeDispatcher(CPUDispatcher):
+    """numba's dispatcher, with one specialization per argument *type* when called from
+    compiled code.  numba types a constant argument as a literal (``Literal[bool](True)``,
+    ``Literal[int](7)``) and compiles the callee -- with all of its own callees re-linked and
+    re-optimized -- once per distinct constant: the implicit Jacobians called with the flags
+    (False, True) by the steady state and (True, False) by the stepper and the linearization
+    were compiled twice each, the MCAP encoder's literal-piece helper 13 times.  Here a call
+    from compiled code compiles the non-literal signature (the same code, the branch on the
+    value taken at run time), so every caller shares one specialization.  Calls from Python
+    are typed without literals anyway."""
+
+    def get_call_template(self, args, kws):
+        args = tuple(_types.unliteral(a) for a in args)
+        kws = {k: _types.unliteral(v) for k, v in kws.items()}
+        return super().get_call_template(args, kws)
+
+    def _compile_for_args(self, *args, **kws):
+        # a call from Python that finds no compiled specialization: if a second process is
+        # compiling this kernel into the cache (towline/precompile.py), wait for it first,
+        # so that numba loads the kernel from the cache instead of compiling it again
+        if PENDING:
+            wait = PENDING.pop(kernel_name(self.py_func), None)
+            if wait is not None:
+                wait()
+        return super()._compile_for_args(*args, **kws)
+
+
+#: kernel name (module.qualname, as :func:`kernel_name`) -> a function that waits until a
+#: second process has compiled it into the cache (filled by towline/precompile.py)
+PENDING: dict = {}
+
+
+def kernel_name(fn) -> str:
+    """``module.qualname`` of a kernel's Python function, without the leading ``towline.``."""
+    return f"{fn.__module__.removeprefix('towline.')}.{fn.__qualname__}"
+
+
+def _typed(disp):
+    if type(disp) is CPUDispatcher:
+        disp.__class__ = _TypeDispatcher
+    return disp
+
+
 def njit(*args, **kwargs):
-    """numba.njit with cache=True by default (fastmath off: results must be reproducible)."""
+    """numba.njit with cache=True by default (fastmath off: results must be reproducible) and
+    one specialization per argument type (:class:`_TypeDispatcher`)."""
     kwargs.setdefault("cache", True)
     if args and callable(args[0]) and len(args) == 1 and not kwargs.get("_sig"):
-        return numba.njit(cache=kwargs["cache"])(args[0])
-    return numba.njit(*args, **kwargs)
+        return _typed(numba.njit(cache=kwargs["cache"])(args[0]))
+    deco = numba.njit(*args, **kwargs)
+    if isinstance(deco, CPUDispatcher):  # njit(signature, ...)(fn) returns the decorator
+        return _typed(deco)
+    return lambda fn: _typed(deco(fn))
 
 
 # ----------------------------------------------------------------------------- compile report
@@ -160,8 +209,7 @@ class _CompileWatch(_event.Listener):
         self.t_start = now
         disp = (event.data or {}).get("dispatcher")
         fn = getattr(disp, "py_func", None)
-        name = (f"{fn.__module__.removeprefix('towline.')}.{fn.__qualname__}" if fn is not None
-                else "kernel")
+        name = kernel_name(fn) if fn is not None else "kernel"
         with self._lock:
             self.kernels += 1
             self.current = name
@@ -237,6 +285,21 @@ def compile_seconds() -> float:
     """Seconds this process has spent compiling kernels (loads from the cache not counted):
     0 with a warm cache.  Differences of two calls time a stretch of work."""
     return _WATCH.seconds
+
+
+def waited(seconds: float, what: str) -> None:
+    """Count seconds spent waiting for a second process compiling ``what`` as compile time,
+    and say so in the first-run message."""
+    _WATCH.seconds += seconds
+    with _WATCH._lock:
+        if _WATCH.stream is not None and seconds >= 0.05:
+            if _WATCH.t_first is None:
+                _WATCH.t_first = time.perf_counter() - seconds
+                _WATCH._write(f"towline: compiling the numerical kernels (first run only; cached "
+                              f"in {CACHE_DIR} for the next runs)\n")
+            _WATCH._write(("\r\033[K" if _WATCH._tty() else "") +
+                          f"  {what}: compiled by a second process (waited {seconds:.1f} s)"
+                          + ("" if _WATCH._tty() else "\n"))
 
 
 def report_compiles(stream=None) -> None:
