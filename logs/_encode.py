@@ -307,14 +307,15 @@ L_PC_HEAD = 26
 L_TF_V, L_TF_B = 27, 28
 N_LITERALS = 29
 # columns of the scalar matrix sc (float64, raw-copied): see logs.mcap_sink
-SC_T, SC_H, SC_BR, SC_DEPTH, SC_TOP, SC_LAG, SC_CONV, SC_QV, SC_QB = 0, 1, 2, 3, 4, 5, 6, 7, 11
-N_SC = 15
+SC_T, SC_H, SC_BR, SC_DEPTH, SC_TOP, SC_LAG, SC_CONV, SC_QV, SC_QB, SC_DL = (0, 1, 2, 3, 4, 5, 6,
+                                                                         7, 11, 15)
+N_SC = 16
 N_JSON = 14  # JSON values per sample: 6 of the series, 8 of the vehicle
 
 
 @njit(nogil=True)
 def encode_samples(out, msg_ch, msg_off, msg_lt, chans, lits, lit_off, ns, leg, r, r_u8, v_u8,
-                   ten, ten_u8, sc_u8, vp_u8, vv_u8, js, ramp, scale, p10, cloud):
+                   ten, ten_u8, sc_u8, vp_u8, vv_u8, js, ramp, scale, p10, cloud, nd):
     """The MCAP Message records of every sample i of a block, into out from 0: the full state
     (towline.CableState), the series and vehicle JSON, the cable's foxglove.PointCloud (only
     where cloud[i] != 0: the display channel is decimated, logs._decimate), and the world ->
@@ -325,7 +326,8 @@ def encode_samples(out, msg_ch, msg_off, msg_lt, chans, lits, lit_off, ns, leg, 
     r (k, n, 3) m and ten (k, n-1) N: node positions and segment tensions; *_u8: the same
     float64 rows as bytes (r_u8 (k, 24n), v_u8 (k, 24n), ten_u8 (k, 8(n-1)), vp_u8 and vv_u8
     (k, 24), sc_u8 (k, 8 N_SC)); js (k, N_JSON) the JSON values; ramp (m+1, 4) uint8: the
-    tension colour at tension / scale = j / m (schemas.tension_rgba).  The messages' channels,
+    tension colour at tension / scale = j / m (schemas.tension_rgba); nd (k,) the nodes in
+    the water (CableState n_deployed; its deployed_length is sc's SC_DL column).  The messages' channels,
     record offsets and log times go to msg_ch, msg_off, msg_lt in file order (5 per sample, 6
     with its point cloud: 5 k + sum(cloud != 0) in all).  Returns the bytes written."""
     k = ns.shape[0]
@@ -366,6 +368,11 @@ def encode_samples(out, msg_ch, msg_off, msg_lt, chans, lits, lit_off, ns, leg, 
             p = _raw(out, p + 1, sc_u8, i, 8 * col, 8)
         out[p] = 0x70
         p = _put_varint(out, p + 1, leg[i])
+        out[p] = 0x79  # deployed_length (15, double)
+        p = _raw(out, p + 1, sc_u8, i, 8 * SC_DL, 8)
+        out[p] = 0x80  # n_deployed (16, varint): a two-byte key
+        out[p + 1] = 0x01
+        p = _put_varint(out, p + 2, nd[i])
         _end(out, start, p)
         # towline.Series (JSON)
         msg_off[m0 + 1] = p

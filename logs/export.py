@@ -7,7 +7,7 @@ current turn centre, top and body tension, lag, cable angle, the convergence mea
 * CSV: one header row ``name [unit]`` (``t [s]``, ``body_depth [m]``), then one row a sample;
   numbers written with 17 significant digits (they read back to the same doubles); NaN (the
   radius and lag on a straight leg) is an empty cell.
-* Parquet: float64 columns (``leg`` int64); each field's metadata holds ``unit`` and
+* Parquet: float64 columns (``leg`` and ``n_deployed`` int64); each field's metadata holds ``unit`` and
   ``description``; the table's metadata holds ``towline.units`` (JSON: name -> unit).
 
     from towline.logs.export import log_columns, select, write_csv
@@ -32,6 +32,10 @@ from towline.lumped.stream import SampleBlock
 from towline.units import SI_UNIT
 
 from .errors import LogError
+
+
+#: the whole-number columns (int64 in Parquet and when a CSV is read back)
+INT_COLUMNS = ("leg", "n_deployed")
 
 
 def unit_of(name: str) -> str:
@@ -136,7 +140,7 @@ def read_csv(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict[str, 
     out = {}
     for j, n in enumerate(names):
         vals = [r[j] for r in body]
-        out[n] = (np.array([int(v) for v in vals], dtype=np.int64) if n == "leg" else
+        out[n] = (np.array([int(v) for v in vals], dtype=np.int64) if n in INT_COLUMNS else
                   np.array([float(v) if v else math.nan for v in vals]))
     return out, units
 
@@ -153,7 +157,7 @@ def write_parquet(path: str | os.PathLike, cols: Mapping[str, np.ndarray]) -> Pa
     names = [k for k in COLUMNS if k in cols]
     fields, arrays = [], []
     for k in names:
-        typ = pa.int64() if k == "leg" else pa.float64()
+        typ = pa.int64() if k in INT_COLUMNS else pa.float64()
         fields.append(pa.field(k, typ, metadata={"unit": unit_of(k),
                                                  "description": COLUMNS[k][1]}))
         arrays.append(pa.array(np.asarray(cols[k]), type=typ))

@@ -25,7 +25,8 @@ from .mcap_sink import TOPIC_STATE
 from .schemas import decode_cable_state
 
 _ARRAY_KEYS = ("t", "r", "v", "tension", "vehicle_pos", "vehicle_vel", "vehicle_heading",
-               "body_radius", "body_depth", "top_tension", "lag_angle", "convergence", "leg")
+               "body_radius", "body_depth", "top_tension", "lag_angle", "convergence", "leg",
+               "deployed_length", "n_deployed")
 
 
 @dataclass
@@ -205,7 +206,7 @@ def _block_from_states(states: list[bytes]) -> SampleBlock:
     cols = {}
     for k in _ARRAY_KEYS:
         vals = [row[k] for row in rows]
-        if k == "leg":
+        if k in ("leg", "n_deployed"):
             cols[k] = np.asarray(vals, dtype=np.int64)
         elif isinstance(vals[0], np.ndarray):
             cols[k] = np.stack(vals)

@@ -92,7 +92,7 @@ def sample_literals(n: int) -> tuple[np.ndarray, np.ndarray, int]:
     lens = lit_off[:, 1]
     varint, number, ts = 10, 24, 24
     bound = (6 * E.RECORD_HEAD + int(lens.sum())
-             + 9 + 48 * n + 8 * (n - 1) + 48 + 6 * 9 + 1 + varint  # state
+             + 9 + 48 * n + 8 * (n - 1) + 48 + 6 * 9 + 1 + varint + 9 + 2 + varint  # state
              + 2 * 20 + 32 + 6 * number + 20 + 1  # series
              + 2 * 20 + 8 * number + 1  # vehicle
              + ts + n * S.POINT_STRIDE  # point cloud
@@ -307,7 +307,8 @@ class McapSink:
         sc = np.empty((k, E.N_SC))
         for col, x in ((E.SC_T, block.t), (E.SC_H, h), (E.SC_BR, block.body_radius),
                        (E.SC_DEPTH, block.body_depth), (E.SC_TOP, block.top_tension),
-                       (E.SC_LAG, lag), (E.SC_CONV, block.convergence)):
+                       (E.SC_LAG, lag), (E.SC_CONV, block.convergence),
+                       (E.SC_DL, block.deployed_length)):
             sc[:, col] = x
         sc[:, E.SC_QV:E.SC_QV + 4] = S.heading_quats(h)
         vb = v[:, 0]
@@ -356,7 +357,8 @@ class McapSink:
             self._mark_safe()  # reserve() may have handed the chunk so far to the file
             nb = E.encode_samples(view, ch, off, lt, chans, lits, lit_off, ns, leg, r, u8(r),
                                   u8(v), ten, u8(ten), u8(sc), u8(vp), u8(vv), js,
-                                  S.RAMP_TABLE, float(self.tension_scale), E.P10, cloud)
+                                  S.RAMP_TABLE, float(self.tension_scale), E.P10, cloud,
+                                  np.ascontiguousarray(block.n_deployed, dtype=np.int64))
             ch, off, lt = ch[:n_msgs], off[:n_msgs], lt[:n_msgs]
             self.encode_seconds += time.perf_counter() - t_enc
             if nb > view.shape[0] - SCRATCH:  # pragma: no cover - sample_literals' bound is wrong

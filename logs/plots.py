@@ -73,8 +73,12 @@ def history_figure(cols: Mapping[str, np.ndarray], *, legs_meta: Sequence[Mappin
     ul, uf = ou.unit("length"), ou.unit("force")
     t = np.asarray(cols["t"], float)
     reports = list(reports or [])
-    fig, axs = plt.subplots(4, 1, figsize=(11, 11.5), sharex=True, constrained_layout=True,
-                            gridspec_kw={"height_ratios": (1.2, 1.2, 1, 1)})
+    dl = np.asarray(cols.get("deployed_length", np.full(len(t), np.nan)), float)
+    winch = bool(np.any(np.isfinite(dl)) and np.nanmax(dl) > np.nanmin(dl))
+    npan = 5 if winch else 4  # a panel of the winch's length history when it changes
+    fig, axs = plt.subplots(npan, 1, figsize=(11, 11.5 + 2.2 * (npan - 4)), sharex=True,
+                            constrained_layout=True,
+                            gridspec_kw={"height_ratios": (1.2, 1.2, 1, 1, 0.9)[:npan]})
     panels = [
         (axs[0], [("body_depth", "body depth", "#1f4e9c")], f"body depth below vehicle ({ul})",
          True),
@@ -85,7 +89,8 @@ def history_figure(cols: Mapping[str, np.ndarray], *, legs_meta: Sequence[Mappin
          f"top tension ({uf})", False),
         (axs[3], [("body_tension", "body tension (body-end segment)", "#6a3d9a")],
          f"body tension ({uf})", False),
-    ]
+    ] + ([(axs[4], [("deployed_length", "deployed length (winch)", "#7a4fc0")],
+           f"deployed length ({ul})", False)] if winch else [])
     spans = _legs(cols, legs_meta)
     for ax, series, ylabel, invert in panels:
         labelled: set[str] = set()

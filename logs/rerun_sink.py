@@ -65,6 +65,9 @@ PLOTS = {
                    ("lag_angle_deg", "lag angle (deg)", (100, 220, 100))),
     "plots/tension": (("top_tension", "top tension (N)", (230, 60, 60)),),
     "plots/convergence": (("convergence", "convergence (-)", (220, 220, 220)),),
+    # the winch's length history (lumped/winch.py): constant for a line of fixed length
+    "plots/winch": (("deployed_length", "deployed length (m)", (200, 120, 255)),
+                    ("n_deployed", "nodes in the water (-)", (160, 160, 160))),
     "plots/vehicle": (("vehicle_x", "vehicle x (m)", (230, 80, 80)),
                       ("vehicle_y", "vehicle y (m)", (100, 220, 100)),
                       ("vehicle_z", "vehicle z (m)", (80, 160, 255)),

@@ -76,7 +76,7 @@ _add(Message("foxglove/FrameTransform.proto", "foxglove", "FrameTransform",
 CABLE_STATE_FIELDS = {
     "t": 1, "n_nodes": 2, "r": 3, "v": 4, "tension": 5, "vehicle_pos": 6, "vehicle_vel": 7,
     "vehicle_heading": 8, "body_radius": 9, "body_depth": 10, "top_tension": 11,
-    "lag_angle": 12, "convergence": 13, "leg": 14,
+    "lag_angle": 12, "convergence": 13, "leg": 14, "deployed_length": 15, "n_deployed": 16,
 }
 _add(Message("towline/CableState.proto", "towline", "CableState",
              [Field("t", 1, DOUBLE), Field("n_nodes", 2, UINT32),
@@ -87,7 +87,8 @@ _add(Message("towline/CableState.proto", "towline", "CableState",
               Field("vehicle_heading", 8, DOUBLE), Field("body_radius", 9, DOUBLE),
               Field("body_depth", 10, DOUBLE), Field("top_tension", 11, DOUBLE),
               Field("lag_angle", 12, DOUBLE), Field("convergence", 13, DOUBLE),
-              Field("leg", 14, INT64)]))
+              Field("leg", 14, INT64), Field("deployed_length", 15, DOUBLE),
+              Field("n_deployed", 16, UINT32)]))
 
 
 def descriptor_set(full_name: str) -> bytes:
@@ -175,6 +176,8 @@ def cable_state(block, i: int) -> bytes:
         p.f_double(9, float(block.body_radius[i])), p.f_double(10, float(block.body_depth[i])),
         p.f_double(11, float(block.top_tension[i])), p.f_double(12, float(block.lag_angle[i])),
         p.f_double(13, float(block.convergence[i])), p.f_varint(14, int(block.leg[i])),
+        p.f_double(15, float(block.deployed_length[i])),
+        p.f_varint(16, int(block.n_deployed[i])),
     ))
 
 
@@ -199,6 +202,9 @@ def decode_cable_state(buf: bytes) -> dict[str, np.ndarray | float | int]:
         "vehicle_pos": arr(6, (3,)), "vehicle_vel": arr(7, (3,)),
         "vehicle_heading": dbl(8), "body_radius": dbl(9), "body_depth": dbl(10),
         "top_tension": dbl(11), "lag_angle": dbl(12), "convergence": dbl(13), "leg": leg,
+        # the winch's length history (a log written before it has neither: NaN, all nodes)
+        "deployed_length": dbl(15) if 15 in f else math.nan,
+        "n_deployed": int(f[16][0]) if 16 in f else n,
     }
 
 

@@ -17,6 +17,9 @@ convergence window and ``m`` samples of the body's leg history:
                             (lumped/series.py Traces.to_arrays)
     ist         (p,) f8     optional: the implicit stepper's carried state (lumped/implicit.py
                             new_state: step size, tolerance, counters, last derivative)
+    line_L0     (N,) f8     optional, a run whose winch pays out or hauls in (lumped/winch.py):
+                            the unstretched segment lengths of the line as it is (m); r and v
+                            then hold its N + 1 nodes, the history the stream's nodes
 
 The file is written to a temporary name beside the target and renamed over it, so an
 interrupted or failed write (a second Ctrl-C, a full disk) never leaves a half-written
@@ -149,6 +152,11 @@ def _check_arrays(file, info: dict[str, Any], d: dict[str, np.ndarray]) -> None:
             raise _bad(file, f"array '{key}' has shape {a.shape} and type {a.dtype}, not "
                              f"{'integer' if kind == 'i' else 'float'} {wtxt}")
 
+    n_hist = n
+    if "line_L0" in d:  # a winch run: the line's own nodes (the history: the stream's)
+        shape("line_L0", (None,))
+        n = int(d["line_L0"].shape[0]) + 1
+        n_hist = None
     shape("r", (n, 3))
     shape("v", (n, 3))
     for k in INT_SCALARS:
@@ -157,7 +165,7 @@ def _check_arrays(file, info: dict[str, Any], d: dict[str, np.ndarray]) -> None:
         shape(k, ())
     k = d["h_t"].shape[0] if d["h_t"].ndim == 1 else None
     shape("h_t", (None,))
-    shape("h_X", (k, n, 3))
+    shape("h_X", (k, n_hist, 3))
     shape("h_br", (k,))
     shape("h_bd", (k,))
     m = d["h_body_t"].shape[0] if d["h_body_t"].ndim == 1 else None

@@ -72,6 +72,21 @@ def register(subparsers) -> None:
     g.add_argument("--transition", metavar="T",
                    help="turn entry/exit curvature ramp time of the default legs (path.transition;"
                         " default 30 s; 0 = instant rudder)")
+    w = p.add_argument_group("winch (on the default path: the turn leg, or the straight tow's "
+                             "one leg; docs/operations.md)")
+    w.add_argument("--payout-rate", dest="payout_rate", metavar="V",
+                   help="pay out (> 0) or haul in (< 0) at this rate from the leg's start for "
+                        "--payout-time, e.g. 0.5 or -1kn (then the leg goes on until it "
+                        "settles)")
+    w.add_argument("--payout-time", dest="payout_time", metavar="T",
+                   help="how long --payout-rate runs (s)")
+    w.add_argument("--payout-length", dest="payout_length", metavar="L",
+                   help="target deployed length (m) the winch reaches from the leg's start at "
+                        "--winch-speed (a trapezoidal speed profile)")
+    w.add_argument("--winch-speed", dest="winch_speed", metavar="V",
+                   help="winch speed to reach --payout-length at (m/s)")
+    w.add_argument("--winch-accel", dest="winch_accel", metavar="A",
+                   help="winch acceleration of --payout-length (default 0.1 m/s^2)")
     g.add_argument("--settle-band", dest="settle_band", metavar="BAND",
                    help="band of the transient settling times: a length (5m: every length "
                         "quantity within 5 m of its settled value) or a percentage of the "
@@ -133,7 +148,14 @@ RESTART_FIXED = (("segments", "--segments"), ("stepper", "--stepper"), ("dt", "-
                  ("start", "--start"), ("transition", "--transition"),
                  ("preset", "--preset"), ("scenario", "--scenario"), ("speed", "--speed"),
                  ("radius", "--radius"), ("turn", "--turn"), ("length", "--length"),
-                 ("ks", "--ks"), ("lay", "--lay"), ("set", "--set"), ("root", "--root"))
+                 ("ks", "--ks"), ("lay", "--lay"), ("set", "--set"), ("root", "--root"),
+                 ("payout_rate", "--payout-rate"), ("payout_time", "--payout-time"),
+                 ("payout_length", "--payout-length"), ("winch_speed", "--winch-speed"),
+                 ("winch_accel", "--winch-accel"))
+WINCH_FLAGS = (("payout_rate", "--payout-rate", "speed"), ("payout_time", "--payout-time", "time"),
+               ("payout_length", "--payout-length", "length"),
+               ("winch_speed", "--winch-speed", "speed"),
+               ("winch_accel", "--winch-accel", "acceleration"))
 
 
 
@@ -580,11 +602,84 @@ def _build(args, over):
         psec.pop("root", None)
         base = os.path.dirname(os.path.abspath(args.scenario)) if args.scenario else None
         legs, start = path_from_section(psec, sc.system.tow, base=base)
-        sim = Simulation(sc.system, legs, opts, start=start, scenario_name=sc.source_name,
-                         scenario_text=sc.source_text, root=root)
+        winch = _winch_args(args)
+        if winch:
+            if psec.get("legs") is not None or "track" in psec:
+                k = next(iter(winch))
+                raise InputError(k, winch[k][0], "only on the default path (give the legs of "
+                                 "[[path.legs]] payout_rate or length instead)")
+            legs = _winch_legs(legs, winch)
+        try:
+            sim = Simulation(sc.system, legs, opts, start=start,
+                             scenario_name=sc.source_name, scenario_text=sc.source_text,
+                             root=root)
+        except InputError as e:  # a winch plan the flags made: name the flag
+            if winch and e.field.startswith("path.legs[") and e.field.rsplit(".", 1)[-1] in (
+                    "payout_rate", "length", "duration"):
+                flag = {"payout_rate": "--payout-rate", "length": "--payout-length",
+                        "duration": "--payout-time"}[e.field.rsplit(".", 1)[-1]]
+                raise InputError(flag, winch.get(flag, (e.value,))[0], e.allowed) from None
+            raise
         title = case_title(sc.raw, sc.source_name)
     _check_run_length(sim, getattr(args, "yes", False))
     return sim, title
+
+
+def _winch_args(args) -> dict:
+    """The winch flags given: {flag: (text, SI value)}, each checked (one line naming the
+    flag) and together: a rate with its time, a target length with its winch speed."""
+    from towline.units import parse
+
+    out = {}
+    for attr, flag, kind in WINCH_FLAGS:
+        v = getattr(args, attr, None)
+        if v is None:
+            continue
+        x = parse(v, kind, flag)
+        if not math.isfinite(x) or (x <= 0.0 and attr != "payout_rate") or \
+                (attr == "payout_rate" and x == 0.0):
+            what = ("a finite speed != 0 (m/s; < 0 hauls in)" if attr == "payout_rate" else
+                    f"a finite {kind} > 0")
+            raise InputError(flag, v, what)
+        out[flag] = (v, x)
+    if not out:
+        return out
+    rate, time_, length = (f in out for f in ("--payout-rate", "--payout-time",
+                                               "--payout-length"))
+    if rate and length:
+        raise InputError("--payout-length", out["--payout-length"][0],
+                         "either --payout-rate or --payout-length, not both")
+    if rate != time_:
+        f = "--payout-rate" if rate else "--payout-time"
+        raise InputError(f, out[f][0], "--payout-rate and --payout-time together")
+    if length and "--winch-speed" not in out:
+        raise InputError("--winch-speed", None, "a winch speed > 0 (m/s) with --payout-length")
+    if not length and ("--winch-speed" in out or "--winch-accel" in out):
+        f = "--winch-speed" if "--winch-speed" in out else "--winch-accel"
+        raise InputError(f, out[f][0], "only with --payout-length")
+    return out
+
+
+def _winch_legs(legs, winch: dict):
+    """The default path's legs with the winch on its first leg (the turn, or the straight
+    tow's one leg): a target length on it, or a rate for a time as a leg of its own (the
+    same motion) before the rest of it."""
+    import dataclasses
+
+    first = legs[0]
+    if "--payout-length" in winch:
+        acc = winch["--winch-accel"][1] if "--winch-accel" in winch else None
+        return [dataclasses.replace(first, length=winch["--payout-length"][1],
+                                    winch_speed=winch["--winch-speed"][1],
+                                    winch_accel=acc)] + list(legs[1:])
+    t = winch["--payout-time"][1]
+    if t < first.transition:
+        raise InputError("--payout-time", winch["--payout-time"][0],
+                         f"a time >= the leg's transition ({first.transition:g} s)")
+    paying = dataclasses.replace(first, duration=t, until=None,
+                                 payout_rate=winch["--payout-rate"][1])
+    rest = dataclasses.replace(first, transition=0.0)
+    return [paying, rest] + list(legs[1:])
 
 
 def _note_output_interval(sim) -> None:

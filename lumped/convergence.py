@@ -147,13 +147,16 @@ def current_along(current: np.ndarray, heading: float) -> float | None:
 
 
 def leg_reference(system, options, speed: float, curvature: float, current: np.ndarray,
-                  heading: float, stability_check: bool = True, profile=None) -> Reference:
+                  heading: float, stability_check: bool = True, profile=None,
+                  line=None) -> Reference:
     """Reference of a leg at speed (m/s) and curvature (1/m, > 0 port; 0 straight) in the
     inertial current (m/s, (3,)), or the current's profile (steady/current.py Current,
     inertial; lumped/model.py Discretization.profile), at the leg's heading (rad; straight
     legs): every discrete steady state, or why there is none.  A straight leg in a current
     across its course or varying with depth is compared in the leg's own frame (the system's
-    [current] rotated to it: the steady solver's MODE_FLOW)."""
+    [current] rotated to it: the steady solver's MODE_FLOW).  line: the discrete steady
+    states on this line's segments (lumped/winch.py Line, after a payout or haul-in; system
+    then has its length) instead of the options' discretization."""
     from towline.steady.current import Current
     from .equilibrium import equilibrium, stability
     from .model import discretize
@@ -199,7 +202,8 @@ def leg_reference(system, options, speed: float, curvature: float, current: np.n
     for sol in res.solutions:
         try:
             eq = equilibrium(system, options=opts, speed=speed, curvature=curvature,
-                             solution=sol)
+                             solution=sol, disc=None if line is None else
+                             line_discretization(system, opts, line))
         except (SolverError, InputError) as e:
             fails.append(str(e))
             continue
@@ -213,11 +217,34 @@ def leg_reference(system, options, speed: float, curvature: float, current: np.n
     return Reference(roots=roots)
 
 
+def line_discretization(system, opts, line):
+    """A lumped/model.py Discretization of system (at the line's length) on the segments of
+    line (lumped/winch.py Line), with the options' current (and the system's profile, as
+    discretize gives it)."""
+    from .model import Layout, discretize
+    from . import winch as WI
+
+    d = discretize(system, opts)
+    ln = WI.Line(L0=line.L0, seg=line.seg, bodies=line.bodies,
+                 scalars=dict(line.scalars, current=d.current,
+                              profile_table=d.seg_props["scalars"]["profile_table"]),
+                 zeta=line.zeta, l_nom=line.l_nom)
+    lay = Layout(L0=line.L0.copy(), section=line.seg["section"].astype(int),
+                 inline_nodes=tuple(int(b[0]) for b in line.bodies[1:]), joints=(-1,))
+    return replace(d, prm=ln.pack(), n_segments=line.n, layout=lay)
+
+
 def distance(root: Root, X: np.ndarray, tension: np.ndarray, radius: float, depth: float,
              length: float) -> float:
     """Dimensionless distance of one sample from a root (module doc): X (N+1, 3) vehicle-frame
-    positions (m), tension (N,) N, radius and depth of the body (m)."""
+    positions (m), tension (N,) N, radius and depth of the body (m).  A sample of a line
+    whose stream holds more nodes than the root (nodes still on the winch's drum after
+    payout, lumped/winch.py) is compared on the root's nodes."""
     e = root.eq
+    k = e.r.shape[0]
+    if X.shape[0] > k:
+        X = X[:k]
+        tension = tension[:k - 1]
     dp = float(np.sqrt(np.max(np.sum((X - e.r) ** 2, axis=1)))) / length
     tmax = float(np.max(e.tension))
     dt = float(np.max(np.abs(tension - e.tension))) / tmax if tmax > 0 else 0.0

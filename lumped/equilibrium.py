@@ -437,7 +437,7 @@ def equilibrium(system: System, n_segments: int | None = None, *,
                 options: LumpedOptions | None = None, speed: float | None = None,
                 curvature: float | None = None, guess: np.ndarray | None = None,
                 solution=None, xtol: float = 1e-12, max_iter: int = 60,
-                density=None) -> Equilibrium:
+                density=None, disc=None) -> Equilibrium:
     """The lumped model's steady state for a steady turn (curvature != 0, 1/m, > 0 port) or a
     straight tow (curvature 0), default the system's tow.
 
@@ -453,11 +453,13 @@ def equilibrium(system: System, n_segments: int | None = None, *,
     if n_segments is not None and opts.n_segments != n_segments:
         from dataclasses import replace
         opts = replace(opts, n_segments=n_segments)
-    n = opts.n_segments
     sp, k = _motion(system, speed, curvature)
     if k != 0.0 and sp <= 0.0:
         raise InputError("tow.speed", sp, "a speed > 0 (m/s) in a turn")
-    disc = discretize(system, opts, density=density)
+    # disc: a given discretization (a line after payout, lumped/convergence.py
+    # line_discretization) instead of the options'
+    disc = discretize(system, opts, density=density) if disc is None else disc
+    n = disc.n_segments
     if k != 0.0 and (any(c != 0.0 for c in disc.current) or disc.profile is not None):
         raise InputError("lumped.current", list(disc.current), "no current in a steady turn")
     t0 = time.perf_counter()

@@ -580,6 +580,14 @@ def _vehicle(pieces, table, y0, t, r, v, vst):
 
 
 @njit
+def _vehicle_w(pieces, table, y0, t, r, v, vst, prm, winch):
+    """_vehicle, and the winch's state at t into prm (lumped/winch.py; nothing compiled for
+    winch None): every rhs of a stage at time t sees the top segment of that time."""
+    K._set_vehicle(pieces, table, y0, t, r, v, vst)
+    K.winch_prm(prm, winch, t)
+
+
+@njit
 def _newton_matrix(lo_r, di_r, up_r, lo_v, di_v, up_v, dh, lo, di, up, sinv, cp):
     """Factor I - dh A_v - dh^2 A_r (the reduced Newton matrix of an implicit stage)."""
     n = di_r.shape[0]
@@ -594,13 +602,16 @@ def _newton_matrix(lo_r, di_r, up_r, lo_v, di_v, up_v, dh, lo, di, up, sinv, cp)
 
 
 @njit
-def _project_predictor(r0, rb, vp, dh, rs, rt):
+def _project_predictor(r0, rb, vp, dh, rs, rt, ftop):
     """Put the predicted stage positions rb + dh vp back on the segment lengths of r0 (the
     step start), from the prescribed vehicle node rs[N] down, keeping each predicted segment
     direction; vp follows (r = rb + dh v).  Why: an extrapolated node next to the vehicle
     (which moves exactly on its path) is off by O((Omega tau)^3 R), already a strain of
     1e-3 on a 1000 ft turn at tau = 4 s -- tenfold the cable's working strain -- so the
-    predictor starts Newton with slack or hugely overstretched segments, and it diverges."""
+    predictor starts Newton with slack or hugely overstretched segments, and it diverges.
+    ftop: the top segment's unstretched length at the stage over that at the step start (the
+    winch's, lumped/winch.py; 1.0 for a fixed line): its length is scaled by it (paying out
+    at 1 m/s a 10 m segment grows 1 % in 0.1 s, forty times its working strain)."""
     n = r0.shape[0] - 1
     for i in range(n):
         for c in range(3):
@@ -612,6 +623,8 @@ def _project_predictor(r0, rb, vp, dh, rs, rt):
         a1 = r0[j + 1, 1] - r0[j, 1]
         a2 = r0[j + 1, 2] - r0[j, 2]
         l0 = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+        if j == n - 1:
+            l0 *= ftop
         # direction: the predicted chord (rt[j + 1] already projected: use the unprojected
         # predicted node j against it)
         d0 = rt[j + 1, 0] - rt[j, 0]
@@ -637,7 +650,7 @@ def _refresh(r, v, prm, sj, jm, ws, dh, lo, di, up, sinv, cp):
 
 @njit
 def _stage(r, v, rb, vb, dh, ts, prm, pieces, table, y0, acc, ten, lo, di, up, sinv, cp, g,
-           vst, scale, maxit, sj, jm, ws, rt, dten):
+           vst, scale, maxit, sj, jm, ws, rt, dten, winch):
     """Solve the implicit stage r = rb + dh v, v = vb + dh a(ts, r, v) for v (v holds the
     predictor on entry).
 
@@ -658,7 +671,7 @@ def _stage(r, v, rb, vb, dh, ts, prm, pieces, table, y0, acc, ten, lo, di, up, s
     for i in range(n):
         for c in range(3):
             r[i, c] = rb[i, c] + dh * v[i, c]
-    _vehicle(pieces, table, y0, ts, r, v, vst)
+    _vehicle_w(pieces, table, y0, ts, r, v, vst, prm, winch)
     if not _refresh(r, v, prm, sj, jm, ws, dh, lo, di, up, sinv, cp):
         return 2, 0, emax, 1
     nref += 1
@@ -666,7 +679,7 @@ def _stage(r, v, rb, vb, dh, ts, prm, pieces, table, y0, acc, ten, lo, di, up, s
         for i in range(n):
             for c in range(3):
                 r[i, c] = rb[i, c] + dh * v[i, c]
-        _vehicle(pieces, table, y0, ts, r, v, vst)
+        _vehicle_w(pieces, table, y0, ts, r, v, vst, prm, winch)
         if it > 0 and prev > 0.0 and ratio > 0.25 and it < maxit - 1:
             if not _refresh(r, v, prm, sj, jm, ws, dh, lo, di, up, sinv, cp):
                 return 2, it, emax, nref
@@ -721,7 +734,7 @@ def _stage(r, v, rb, vb, dh, ts, prm, pieces, table, y0, acc, ten, lo, di, up, s
                 for c in range(3):
                     r[i, c] = rb[i, c] + dh * v[i, c]
                     acc[i, c] = (v[i, c] - vb[i, c]) / dh
-            _vehicle(pieces, table, y0, ts, r, v, vst)
+            _vehicle_w(pieces, table, y0, ts, r, v, vst, prm, winch)
             return 0, it + 1, emax, nref
         if (it > 1 and ratio > 0.9) or (it > 0 and ratio > 2.0):
             return 1, it + 1, emax, nref
@@ -743,7 +756,7 @@ def _hermite(theta, h, x0, d0, x1, d1, i, c):
 
 @njit(nogil=True)  # the GIL is released: a sink's writer thread runs meanwhile
 def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
-              out_r, out_v, out_ten, out_step, ist):
+              out_r, out_v, out_ten, out_step, ist, winch=None):
     """TR-BDF2 with error control: advance (r, v) in place from t = t_origin + step0 dt to
     t_origin + (step0 + nsteps) dt (SI), with the same arguments and results as
     kernel.run_block (samples at the global steps that are multiples of k_out, by cubic
@@ -766,7 +779,9 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
     and carried in ist): this is how a segment going slack or taut (the kink in the tension
     law) is passed without losing convergence.  Newton stops on the position correction
     (NEWTON_TOL of tol * length) AND the axial one in tension (TEN_TOL of the largest
-    tension).  Returns (code, dt-steps done, samples written) as kernel.run_block."""
+    tension).  Returns (code, dt-steps done, samples written) as kernel.run_block.
+    winch: as kernel.run_block (None: a line of fixed length, no winch code compiled in; else
+    prm is updated in place at every stage time and ends at t_end's winch state)."""
     n = r.shape[0]
     nseg = n - 1
     psoft = soft_params(prm)
@@ -814,7 +829,7 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
     t = t_origin + step0 * dt
     t_end = t_origin + (step0 + nsteps) * dt
     next_step = (step0 // k_out + 1) * k_out  # next global step with a sample
-    _vehicle(pieces, table, y0, t, r, v, vst)
+    _vehicle_w(pieces, table, y0, t, r, v, vst, prm, winch)
     emax = rhs(r, v, prm, acc0, ten)
     carry = ist.shape[0] >= N_IST + 3 * n
     if carry and ist[S_HAVE_ACC] == 1.0:
@@ -879,11 +894,11 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
                     v2[i, c] = _hermite(th2, hp, vp, accp, v, acc0, i, c)
                 else:
                     v2[i, c] = v[i, c] + GAMMA * hs * acc0[i, c]
-        _vehicle(pieces, table, y0, t2, r2, v2, vst)
-        _project_predictor(r, rb, v2, dh, r2, rt)
+        _vehicle_w(pieces, table, y0, t2, r2, v2, vst, prm, winch)
+        _project_predictor(r, rb, v2, dh, r2, rt, K.top_ratio(winch, t, t2))
         st, its, em2, nref = _stage(r2, v2, rb, vb, dh, t2, prm, pieces, table, y0, acc2,
                                     ten, lo, di, up, sinv, cp, g, vst, scale, MAXIT, sj, jm,
-                                    ws, rt, dten)
+                                    ws, rt, dten, winch)
         ist[S_NRHS] += its
         ist[S_NREF] += nref
         slow = its > 4
@@ -894,11 +909,11 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
                     rb[i, c] = r[i, c] + W_TR * hs * (v[i, c] + v2[i, c])
                     vb[i, c] = v[i, c] + W_TR * hs * (acc0[i, c] + acc2[i, c])
                     v3[i, c] = v[i, c] + (v2[i, c] - v[i, c]) / GAMMA  # predictor
-            _vehicle(pieces, table, y0, t + hs, r3, v3, vst)
-            _project_predictor(r, rb, v3, dh, r3, rt)
+            _vehicle_w(pieces, table, y0, t + hs, r3, v3, vst, prm, winch)
+            _project_predictor(r, rb, v3, dh, r3, rt, K.top_ratio(winch, t, t + hs))
             st, its, em3, nref = _stage(r3, v3, rb, vb, dh, t + hs, prm, pieces, table, y0,
                                         acc3, ten, lo, di, up, sinv, cp, g, vst, scale, MAXIT,
-                                        sj, jm, ws, rt, dten)
+                                        sj, jm, ws, rt, dten, winch)
             ist[S_NRHS] += its
             ist[S_NREF] += nref
             slow = slow or its > 4
@@ -949,7 +964,7 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
             break
         # ---- accepted.  Tensions at the step end from the rhs at the new state
         t_new = t + hs
-        _vehicle(pieces, table, y0, t_new, r3, v3, vst)
+        _vehicle_w(pieces, table, y0, t_new, r3, v3, vst, prm, winch)
         rhs(r3, v3, prm, accs, ten1)
         ist[S_NRHS] += 1
         # samples inside (t, t + hs]: positions and velocities by cubic Hermite
@@ -987,7 +1002,7 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
         hp = hs
         have_prev = True
         t = t_new
-        _vehicle(pieces, table, y0, t, r, v, vst)
+        _vehicle_w(pieces, table, y0, t, r, v, vst, prm, winch)
         ist[S_STEPS] += 1
         fresh = False
         if hcap < math.inf:
@@ -1011,5 +1026,5 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
             done = 0
         return code, done, nsamp
     # the state is at t_end exactly: snap the vehicle node
-    _vehicle(pieces, table, y0, t_end, r, v, vst)
+    _vehicle_w(pieces, table, y0, t_end, r, v, vst, prm, winch)
     return code, nsteps, nsamp

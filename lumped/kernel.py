@@ -59,9 +59,10 @@ from towline.steady.forces import (axial_tension, body_drag, body_lift, normal_d
 
 from .packing import (B_CDA, B_CLA, B_DREF, B_LAW, B_NODE, B_W, G_CD, G_CDLAW, G_CL, G_CT,
                       G_CTLAW, G_D, G_EA, G_HMA, G_HW, G_IL0, G_KN, G_KS, G_KT, G_LAY, I_CURX,
-                      I_CURY, I_CURZ, I_MU, I_NBODY, I_NCUR, I_NSEG, I_RHO, I_SIMPLE,
-                      I_STRETCH, N_E1, N_E2, N_IA, body, cur_table, node, seg)
+                      I_CURY, I_CURZ, I_L0DOT, I_MDOT, I_MU, I_NBODY, I_NCUR, I_NSEG,
+                      I_RHO, I_SIMPLE, I_STRETCH, N_E1, N_E2, N_IA, body, cur_table, node, seg)
 from .path import vehicle_state
+from . import winch as WI
 
 OK, BLOWUP_NAN, BLOWUP_STRETCH = 0, 1, 2
 
@@ -206,6 +207,17 @@ def _point_loads(vx, vy, vz, prm, o, rho, mu, cx, cy, cz):
     return fx, fy, fz
 
 
+@njit(inline="always", error_model="numpy")
+def _top_tension(L, tx, ty, tz, eps, vx0, vy0, vz0, vx1, vy1, vz1, prm, nseg, l0dot):
+    """Tension (N) of the top segment while the winch changes its unstretched length at
+    l0dot (m/s; packing I_L0DOT): the Kelvin-Voigt damping on the strain rate,
+    axial_tension(eps, dL/dt - (L / L0) dL0/dt, EA, c_int / L0)."""
+    j = nseg - 1
+    ldot = tx * (vx1 - vx0) + ty * (vy1 - vy0) + tz * (vz1 - vz0)
+    ldot -= L * prm[seg(nseg, G_IL0) + j] * l0dot
+    return axial_tension(eps, ldot, prm[seg(nseg, G_EA) + j], prm[seg(nseg, G_CL) + j])
+
+
 @njit(error_model="numpy")
 def _rhs(r, v, prm, acc, tension, general, profile=None):
     """rhs on (N+1, 3) arrays, one pass over the segments (after segment j node j has all
@@ -229,6 +241,13 @@ def _rhs(r, v, prm, acc, tension, general, profile=None):
         acc[i, 0] += gx
         acc[i, 1] += gy
         acc[i, 2] += gz
+    l0dot = prm[I_L0DOT]
+    mdot = prm[I_MDOT]
+    if mdot != 0.0:  # the winch's momentum flux on node N-1 (lumped/winch.py)
+        i = nseg - 1
+        acc[i, 0] += mdot * (v[nseg, 0] - v[i, 0])
+        acc[i, 1] += mdot * (v[nseg, 1] - v[i, 1])
+        acc[i, 2] += mdot * (v[nseg, 2] - v[i, 2])
     eps_max = -1.0
     # upper-node load of segment j - 1 (b) and its tangent (t1) and added-mass half (h1)
     bx = 0.0
@@ -245,6 +264,9 @@ def _rhs(r, v, prm, acc, tension, general, profile=None):
             v[j, 0], v[j, 1], v[j, 2], v[j + 1, 0], v[j + 1, 1], v[j + 1, 2],
             prm[seg(nseg, G_IL0) + j], prm[seg(nseg, G_EA) + j], prm[seg(nseg, G_CL) + j],
             fx, fy, fz)
+        if j == nseg - 1 and l0dot != 0.0:  # the winch's top segment (lumped/winch.py)
+            ten = _top_tension(L, tx, ty, tz, eps, v[j, 0], v[j, 1], v[j, 2], v[j + 1, 0],
+                               v[j + 1, 1], v[j + 1, 2], prm, nseg, l0dot)
         if eps > eps_max:
             eps_max = eps
         tension[j] = ten
@@ -544,6 +566,126 @@ def _strain_above(nseg, B, lim):
     return bad
 
 
+def _no_winch(winch):
+    """While typing: the winch argument is None (given, or left at its default)."""
+    return isinstance(winch, (types.NoneType, types.Omitted)) or winch is None
+
+
+def winch_soa(nseg, B, prm, winch, t):
+    """The winch's state at time t (s) into prm and the SoA block's P rows of the top segment
+    and node N-1 (lumped/winch.py apply); nothing for a line of fixed length (winch None)."""
+    if winch is not None:
+        _winch_soa_impl(nseg, B, prm, winch, t)
+
+
+@njit
+def _winch_soa_impl(nseg, B, prm, winch, t):
+    WI.apply(prm, winch, t)
+    j = nseg - 1
+    B[P_IL0 + j] = prm[seg(nseg, G_IL0) + j]
+    B[P_HW + j] = prm[seg(nseg, G_HW) + j]
+    B[P_HMA + j] = prm[seg(nseg, G_HMA) + j]
+    B[P_IA + j] = prm[node(nseg, N_IA) + j]
+    B[P_E1 + j] = prm[node(nseg, N_E1) + j]
+    B[P_E2 + j] = prm[node(nseg, N_E2) + j]
+
+
+@overload(winch_soa)
+def _winch_soa_typed(nseg, B, prm, winch, t):
+    """Chosen on the winch argument's type while typing: a line of fixed length compiles no
+    winch code at all."""
+    if _no_winch(winch):
+        def impl(nseg, B, prm, winch, t):
+            pass
+        return impl
+
+    def impl(nseg, B, prm, winch, t):
+        _winch_soa_impl(nseg, B, prm, winch, t)
+    return impl
+
+
+def thrust_soa(nseg, B, prm, winch):
+    """After the segment pass: the top segment's tension on its strain rate (_top_tension)
+    and the winch's momentum flux I_MDOT (v_N - v_{N-1}) (N) added to its H row (H of segment
+    N-1 goes to node N-1 and to the prescribed vehicle node only); nothing for winch None."""
+    if winch is not None:
+        _thrust_soa_impl(nseg, B, prm)
+
+
+@njit
+def _thrust_soa_impl(nseg, B, prm):
+    # the top segment's tension on its strain rate (_top_tension), then the momentum flux
+    j = nseg - 1
+    cx = prm[I_CURX]
+    cy = prm[I_CURY]
+    cz = prm[I_CURZ]
+    L, tx, ty, tz, eps, ten, ux, uy, uz, vt, px, py, pz = _seg_geom_soa(B, j, cx, cy, cz)
+    B[W_TEN + j] = _top_tension(L, tx, ty, tz, eps, B[Y_VX + j], B[Y_VY + j], B[Y_VZ + j],
+                                B[Y_VX + j + 1], B[Y_VY + j + 1], B[Y_VZ + j + 1], prm, nseg,
+                                prm[I_L0DOT])
+    md = prm[I_MDOT]
+    B[W_HX + j] += md * (B[Y_VX + nseg] - B[Y_VX + j])
+    B[W_HY + j] += md * (B[Y_VY + nseg] - B[Y_VY + j])
+    B[W_HZ + j] += md * (B[Y_VZ + nseg] - B[Y_VZ + j])
+
+
+@overload(thrust_soa)
+def _thrust_soa_typed(nseg, B, prm, winch):
+    if _no_winch(winch):
+        def impl(nseg, B, prm, winch):
+            pass
+        return impl
+
+    def impl(nseg, B, prm, winch):
+        _thrust_soa_impl(nseg, B, prm)
+    return impl
+
+
+def top_ratio(winch, t0, t1):
+    """The top segment's unstretched length at t1 over that at t0 (s): 1.0 for winch None."""
+    if winch is None:
+        return 1.0
+    return _top_ratio_impl(winch, t0, t1)
+
+
+@njit
+def _top_ratio_impl(winch, t0, t1):
+    d0, _ = WI.deployed(winch, t0)
+    d1, _ = WI.deployed(winch, t1)
+    return (d1 - winch[WI.W_DFIX]) / (d0 - winch[WI.W_DFIX])
+
+
+@overload(top_ratio)
+def _top_ratio_typed(winch, t0, t1):
+    if _no_winch(winch):
+        def impl(winch, t0, t1):
+            return 1.0
+        return impl
+
+    def impl(winch, t0, t1):
+        return _top_ratio_impl(winch, t0, t1)
+    return impl
+
+
+def winch_prm(prm, winch, t):
+    """The winch's state at time t (s) into prm (lumped/winch.py apply); nothing for winch
+    None (the (N+1, 3) loops and the implicit stepper)."""
+    if winch is not None:
+        WI.apply_at(prm, winch, t)
+
+
+@overload(winch_prm)
+def _winch_prm_typed(prm, winch, t):
+    if _no_winch(winch):
+        def impl(prm, winch, t):
+            pass
+        return impl
+
+    def impl(prm, winch, t):
+        WI.apply(prm, winch, t)
+    return impl
+
+
 @njit
 def _put_vehicle_soa(n, vs, B, x_too):
     """The vehicle node n's position and velocity (vs[0:6]) into the stage state Y, and also
@@ -659,10 +801,12 @@ def _finish(nseg, B, h6):
 
 @njit(nogil=True)  # the GIL is released: a sink's writer thread runs meanwhile
 def _run_block_soa(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
-                   out_r, out_v, out_ten, out_step, general, profile=None):
+                   out_r, out_v, out_ten, out_step, general, profile=None, winch=None):
     """run_block on the SoA block (at most MAX_SOA_SEGMENTS segments): the same steps and
     stage order as _run_block_general.  general: None for simple_laws, else any array (see
-    _seg_soa); profile: None for a uniform current, else prm (profile_arg)."""
+    _seg_soa); profile: None for a uniform current, else prm (profile_arg); winch: None
+    (fixed length) or lumped/winch.py's array (prm is then updated in place at every stage
+    time)."""
     n = r.shape[0]
     nseg = n - 1
     B = np.zeros(N_ROWS * S)
@@ -699,9 +843,11 @@ def _run_block_soa(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table,
         if k == 0:
             vehicle_state(pieces, table, y0, t, vst)
             _put_vehicle_soa(nseg, vst, B, True)
+            winch_soa(nseg, B, prm, winch, t)
         vehicle_state(pieces, table, y0, th, vsh)  # stages 2 and 3 share t + dt/2
         vehicle_state(pieces, table, y0, t1, vs1)  # stage 4 and the step's end share t + dt
         _seg_soa(nseg, B, prm, general, profile)
+        thrust_soa(nseg, B, prm, winch)
         if _strain_above(nseg, B, lim):
             code = BLOWUP_STRETCH
             break
@@ -709,16 +855,21 @@ def _run_block_soa(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table,
         _stage1(nseg, B, h2)
         # stage 2
         _put_vehicle_soa(nseg, vsh, B, False)
+        winch_soa(nseg, B, prm, winch, th)
         _seg_soa(nseg, B, prm, general, profile)
+        thrust_soa(nseg, B, prm, winch)
         _nodes_soa(nseg, B, prm, profile)
         _stage23(nseg, B, h2)
         # stage 3
         _seg_soa(nseg, B, prm, general, profile)
+        thrust_soa(nseg, B, prm, winch)
         _nodes_soa(nseg, B, prm, profile)
         _stage23(nseg, B, h)
         # stage 4
         _put_vehicle_soa(nseg, vs1, B, False)
+        winch_soa(nseg, B, prm, winch, t1)
         _seg_soa(nseg, B, prm, general, profile)
+        thrust_soa(nseg, B, prm, winch)
         _nodes_soa(nseg, B, prm, profile)
         if not _finish(nseg, B, h6):
             code = BLOWUP_NAN
@@ -728,6 +879,7 @@ def _run_block_soa(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table,
         if (step + 1) % k_out == 0:
             if nsamp < out_r.shape[0]:
                 _seg_soa(nseg, B, prm, general, profile)
+                thrust_soa(nseg, B, prm, winch)  # the top tension on its strain rate
                 for i in range(n):
                     out_r[nsamp, i, 0] = B[X_RX + i]
                     out_r[nsamp, i, 1] = B[X_RY + i]
@@ -824,7 +976,7 @@ def set_mxcsr(value):
 
 
 def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
-              out_r, out_v, out_ten, out_step):
+              out_r, out_v, out_ten, out_step, winch=None):
     """Advance (r, v) in place by up to nsteps RK4 steps of dt (s) from global step step0
     (t = t_origin + step * dt, so a restart reproduces the times bit for bit).
 
@@ -838,7 +990,11 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
     right-hand side, else all but the force laws themselves); beyond, on the (N+1, 3) arrays
     (_run_block_general).  Same steps and stages: results equal up to round-off.  The choice
     is made here, in Python, so that a run compiles only the path it uses.  On x86 the block
-    runs with subnormals flushed to zero (see the "subnormals" comment above)."""
+    runs with subnormals flushed to zero (see the "subnormals" comment above).
+
+    winch: None for a line of fixed length (no winch code is compiled in), else the array of
+    lumped/winch.py: the top segment follows the winch at every stage time, and prm (the
+    caller's, updated in place) ends at the block end's winch state."""
     old = get_mxcsr() if _X86 else None
     if old is not None:
         set_mxcsr(old | _MXCSR_FTZ_DAZ)
@@ -846,10 +1002,10 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
         if r.shape[0] - 1 <= MAX_SOA_SEGMENTS:
             return _run_block_soa(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table,
                                   y0, out_r, out_v, out_ten, out_step, law_arg(prm),
-                                  profile_arg(prm))
+                                  profile_arg(prm), winch)
         return _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces,
                                   table, y0, out_r, out_v, out_ten, out_step, law_arg(prm),
-                                  profile_arg(prm))
+                                  profile_arg(prm), winch)
     finally:
         if old is not None:
             set_mxcsr(old)
@@ -857,9 +1013,9 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
 
 @njit(nogil=True)  # the GIL is released: a sink's writer thread runs meanwhile
 def _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
-                       out_r, out_v, out_ten, out_step, general, profile=None):
+                       out_r, out_v, out_ten, out_step, general, profile=None, winch=None):
     """run_block on the (N+1, 3) arrays (_rhs; general, profile: as law_arg, profile_arg
-    give them)."""
+    give them; winch as _run_block_soa)."""
     n = r.shape[0]
     nseg = n - 1
     rs = np.empty_like(r)
@@ -886,6 +1042,7 @@ def _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, ta
         # stage 1 (the vehicle node is already at t: set at the end of the previous step)
         if k == 0:
             _set_vehicle(pieces, table, y0, t, r, v, vst)
+            winch_prm(prm, winch, t)
         vehicle_state(pieces, table, y0, th, vsh)  # stages 2 and 3 share t + dt/2
         vehicle_state(pieces, table, y0, t1, vs1)  # stage 4 and the step's end share t + dt
         emax = _rhs(r, v, prm, acc, ten, general, profile)
@@ -900,6 +1057,7 @@ def _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, ta
                 vs_[i, c] = v[i, c] + h2 * acc[i, c]
         # stage 2
         _put_vehicle(vsh, rs, vs_)
+        winch_prm(prm, winch, th)
         _rhs(rs, vs_, prm, acc, ten, general, profile)
         for i in range(nseg):
             for c in range(3):
@@ -918,6 +1076,7 @@ def _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, ta
                 vs_[i, c] = v[i, c] + h * acc[i, c]
         # stage 4
         _put_vehicle(vs1, rs, vs_)
+        winch_prm(prm, winch, t1)
         _rhs(rs, vs_, prm, acc, ten, general, profile)
         chk = 0.0
         for i in range(nseg):

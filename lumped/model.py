@@ -221,6 +221,9 @@ class Discretization:
     layout: Layout | None = None
     section_EA: tuple[float, ...] = ()  # N, per section from the body up
     profile: Current | None = None  # a current varying with depth (then current: its surface value)
+    #: what prm was packed from (lumped/winch.py Line): L0, EA and the section records per
+    #: segment (SI), the segments' section index, the point bodies, the packing's scalars
+    seg_props: dict | None = None
 
     def model_options(self) -> dict[str, Any]:
         return {"segments": self.n_segments, "EA": self.EA,
@@ -363,6 +366,9 @@ def discretize(system: System, opts: LumpedOptions, *, max_speed: float | None =
     prm = P.pack(rho=fl.density, mu=fl.viscosity, current=cur,
                  stretch_limit=opts.stretch_limit, L0=L0s, EA=ea, c_int=c_int, sections=rec,
                  bodies=bodies, profile_table=prof.table() if prof is not None else None)
+    scalars = dict(rho=fl.density, mu=fl.viscosity, current=cur,
+                   stretch_limit=opts.stretch_limit,
+                   profile_table=prof.table() if prof is not None else None)
     # --- time-step limits (s)
     limits = {"axial": RK4_RADIUS / omega}
     u = max_speed if max_speed is not None else 3.0 * (tow.speed + system.current_speed) + 1e-9
@@ -386,7 +392,10 @@ def discretize(system: System, opts: LumpedOptions, *, max_speed: float | None =
                           EA_default=ea_default, c_int=float(c_int[0]), m=float(m[0]),
                           w=float(w[0]), m_a=float(m_a[0]), omega_axial=omega,
                           dt_limits=limits, dt=dt, current=cur, layout=lay,
-                          section_EA=tuple(e[0] for e in eas), profile=prof)
+                          section_EA=tuple(e[0] for e in eas), profile=prof,
+                          seg_props=dict(L0=L0s, EA=ea, sections=rec,
+                                         section=lay.section.astype(float), bodies=bodies,
+                                         scalars=scalars))
 
 
 def hanging_tensions(prm: np.ndarray) -> np.ndarray:

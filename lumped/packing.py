@@ -20,6 +20,12 @@ I_SIMPLE       -        1.0: every segment has constant-coefficient laws (consta
 I_NBODY        -        nb, the number of point bodies
 I_LREF         m        mean unstretched segment length (scale of finite differences)
 I_NCUR         -        k, rows of the current's profile (0: the uniform I_CURX..Z)
+I_MDOT         kg/s     cable mass the top free node N-1 gains per second from the winch
+                        (lumped/winch.py; 0 for a line of fixed length): it feels the
+                        momentum flux I_MDOT (v_N - v_{N-1})
+I_L0DOT        m/s      rate of change of the top segment's unstretched length (the winch's
+                        dD/dt; 0 for a fixed line): its Kelvin-Voigt damping acts on the
+                        strain rate, (dL/dt - (L / L0) dL0/dt) / L0 (lumped/kernel.py)
 =============  =======  =========================================================
 
 Per segment, field-major: field ``f`` of segment ``j`` is ``prm[seg(n, f) + j]``
@@ -91,8 +97,8 @@ from towline.steady import description as D
 from towline.steady import forces as F
 
 (I_NSEG, I_RHO, I_MU, I_CURX, I_CURY, I_CURZ, I_STRETCH, I_SIMPLE, I_NBODY,
- I_LREF, I_NCUR) = range(11)
-N_HDR = 11
+ I_LREF, I_NCUR, I_MDOT, I_L0DOT) = range(13)
+N_HDR = 13
 (G_L0, G_IL0, G_EA, G_CL, G_HW, G_HMA, G_KN, G_KT, G_D, G_CDLAW, G_CD, G_CTLAW, G_CT, G_KS,
  G_LAY) = range(15)
 N_SEG_FIELDS = 15

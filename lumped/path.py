@@ -275,6 +275,11 @@ class Leg:
       placed so that it starts where the vehicle is, rotated to its heading.
     heave_amplitude (m), heave_period (s): sinusoidal heave of the tow point on this leg,
       faded in and out over heave_ramp s (default one period; a track's own heave: 10 s).
+    payout_rate: m/s, the winch pays out (> 0) or hauls in (< 0) at this rate for the whole
+      leg (a leg with a duration or an angle); length: m, or a target deployed length the
+      winch reaches from the leg's start at winch_speed (m/s) with the acceleration
+      winch_accel (m/s^2, default lumped/winch.py DEFAULT_WINCH_ACCEL): a trapezoidal speed
+      profile (lumped/winch.py).
     """
 
     kind: str
@@ -290,6 +295,10 @@ class Leg:
     heave_amplitude: float = 0.0
     heave_period: float = 0.0
     heave_ramp: float | None = None
+    payout_rate: float = 0.0
+    length: float | None = None
+    winch_speed: float | None = None
+    winch_accel: float | None = None
 
     @property
     def curvature(self) -> float:
@@ -316,6 +325,11 @@ class Leg:
             d.update(heave_amplitude=self.heave_amplitude, heave_period=self.heave_period)
         if self.heave_ramp is not None:
             d["heave_ramp"] = self.heave_ramp
+        if self.payout_rate:
+            d["payout_rate"] = self.payout_rate
+        for k in ("length", "winch_speed", "winch_accel"):
+            if getattr(self, k) is not None:
+                d[k] = getattr(self, k)
         return d
 
     @property
@@ -340,8 +354,40 @@ def _num(sec: dict, key: str, kind: str, field: str, default=None, minimum=0.0, 
 
 
 HEAVE_FIELDS = ("heave_amplitude", "heave_period", "heave_ramp")
+WINCH_FIELDS = ("payout_rate", "length", "winch_speed", "winch_accel")
 LEG_FIELDS = ("kind", "radius", "direction", "duration", "until", "angle", "transition",
-              "speed", "speed_ramp", "track", "smoothing") + HEAVE_FIELDS
+              "speed", "speed_ramp", "track", "smoothing") + HEAVE_FIELDS + WINCH_FIELDS
+
+
+def winch_fields(sec: dict, pre: str, finite: bool) -> dict[str, Any]:
+    """payout_rate, length, winch_speed, winch_accel of a leg table (SI), checked (pre: the
+    field's prefix in messages; finite: the leg has a duration or an angle)."""
+    rate = 0.0
+    if "payout_rate" in sec:
+        v = sec["payout_rate"]
+        rate = parse(v, "speed", f"{pre}.payout_rate")
+        if not math.isfinite(rate):
+            raise InputError(f"{pre}.payout_rate", v, "a finite speed (m/s, < 0 hauls in)")
+        if rate != 0.0 and not finite:
+            raise InputError(f"{pre}.payout_rate", v,
+                             "a rate on a leg with a duration or an angle (a cable that keeps "
+                             "paying out never settles: give a target length instead)")
+    length = _num(sec, "length", "length", f"{pre}.length", None, strict=True)
+    speed = _num(sec, "winch_speed", "speed", f"{pre}.winch_speed", None, strict=True)
+    accel = _num(sec, "winch_accel", "acceleration", f"{pre}.winch_accel", None, strict=True)
+    for k, x in (("length", length), ("winch_speed", speed), ("winch_accel", accel)):
+        if x is not None and math.isinf(x):
+            raise InputError(f"{pre}.{k}", sec[k], "a finite value > 0")
+    if length is not None and rate != 0.0:
+        raise InputError(f"{pre}.length", sec["length"],
+                         "either payout_rate or a target length on a leg, not both")
+    if length is not None and speed is None:
+        raise InputError(f"{pre}.winch_speed", None,
+                         "a winch speed > 0 (m/s) to reach the target length at")
+    if length is None and (speed is not None or accel is not None):
+        k = "winch_speed" if speed is not None else "winch_accel"
+        raise InputError(f"{pre}.{k}", sec[k], "only with a target length on the leg")
+    return {"payout_rate": rate, "length": length, "winch_speed": speed, "winch_accel": accel}
 
 
 def _heave_fields(sec: dict, pre: str, finite: bool) -> dict[str, Any]:
@@ -365,9 +411,10 @@ def _track_leg(sec: dict, pre: str, base) -> Leg:
     from .track import DEFAULT_SMOOTHING, read_track
 
     for k in sec:
-        if k not in ("kind", "track", "smoothing") + HEAVE_FIELDS:
+        if k not in ("kind", "track", "smoothing") + HEAVE_FIELDS + WINCH_FIELDS:
             raise InputError(f"{pre}.{k}", sec[k], "a field of a track leg: track, smoothing, "
-                             + ", ".join(HEAVE_FIELDS) + " (it runs for the track's duration)")
+                             + ", ".join(HEAVE_FIELDS + WINCH_FIELDS)
+                             + " (it runs for the track's duration)")
     if not isinstance(sec.get("track"), str):
         raise InputError(f"{pre}.track", sec.get("track"), "a CSV file name")
     h = _num(sec, "smoothing", "time", f"{pre}.smoothing", DEFAULT_SMOOTHING)
@@ -378,7 +425,8 @@ def _track_leg(sec: dict, pre: str, base) -> Leg:
     if 2.0 * (hv["heave_ramp"] or 0.0) > tr.duration:
         raise InputError(f"{pre}.heave_ramp", sec.get("heave_ramp"),
                          f"a ramp <= half the track's {tr.duration:g} s")
-    return Leg(kind="track", duration=tr.duration, track=tr, **hv)
+    return Leg(kind="track", duration=tr.duration, track=tr, **hv,
+               **winch_fields(sec, pre, True))
 
 
 def leg_from_dict(sec: dict[str, Any], i: int, base=None) -> Leg:
@@ -445,8 +493,10 @@ def leg_from_dict(sec: dict[str, Any], i: int, base=None) -> Leg:
                                            else hv["heave_period"]) > duration:
         raise InputError(f"{pre}.duration", sec["duration"],
                          "a duration >= twice the heave ramp (default: one heave period)")
+    wf = winch_fields(sec, pre, not until)
     return Leg(kind=kind, radius=radius, direction=direction, duration=duration, until=until,
-               angle=angle, transition=transition, speed=speed, speed_ramp=speed_ramp, **hv)
+               angle=angle, transition=transition, speed=speed, speed_ramp=speed_ramp, **hv,
+               **wf)
 
 
 PATH_FIELDS = ("legs", "start", "transition", "track", "smoothing")

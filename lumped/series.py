@@ -30,6 +30,10 @@ lag_angle          rad     angle about the turn centre by which the body trails 
 cable_angle        rad     angle of the top segment below the horizontal at the vehicle
 convergence        -       the convergence measure (fraction of the cable length; NaN until
                            a full window of the leg's history exists)
+deployed_length    m       cable paid out, unstretched (the winch's, lumped/winch.py; the
+                           cable length when no leg pays out or hauls in)
+n_deployed         -       nodes in the water, the vehicle's included (the rest are on the
+                           winch's drum, at the tow point)
 =================  ======  ==========================================================
 """
 
@@ -66,6 +70,8 @@ COLUMNS: dict[str, tuple[str, str]] = {
     "lag_angle": ("angle", "angle about the turn centre by which the body trails the vehicle"),
     "cable_angle": ("angle", "angle of the cable below the horizontal at the vehicle"),
     "convergence": ("dimensionless", "convergence measure (fraction of the cable length)"),
+    "deployed_length": ("length", "deployed cable length (unstretched)"),
+    "n_deployed": ("dimensionless", "nodes in the water (the vehicle's included)"),
 }
 
 
@@ -92,7 +98,10 @@ def derive(block: SampleBlock) -> dict[str, np.ndarray]:
     """The columns of the module docstring for every sample of ``block`` (SI)."""
     r = block.r
     X = body_frame(r[:, 0], block.vehicle_pos, block.vehicle_heading)
-    top = r[:, -1] - r[:, -2]
+    # the top segment in the water (nodes beyond n_deployed are on the drum, lumped/stream.py)
+    top_i = np.asarray(block.n_deployed, dtype=np.int64) - 1
+    rows = np.arange(r.shape[0])
+    top = r[rows, top_i] - r[rows, top_i - 1]
     horiz = np.hypot(top[:, 0], top[:, 2])
     course = np.unwrap(np.arctan2(-block.vehicle_vel[:, 2], block.vehicle_vel[:, 0]))
     turn_rate = (np.gradient(course, block.t.astype(float)) if len(course) > 1
@@ -113,6 +122,8 @@ def derive(block: SampleBlock) -> dict[str, np.ndarray]:
         "lag_angle": block.lag_angle.astype(float),
         "cable_angle": np.arctan2(top[:, 1], horiz),
         "convergence": block.convergence.astype(float),
+        "deployed_length": np.asarray(block.deployed_length, dtype=float),
+        "n_deployed": np.asarray(block.n_deployed, dtype=np.int64),
     }
 
 

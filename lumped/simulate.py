@@ -55,6 +55,7 @@ from .model import DEFAULT_MAX_TIME, LumpedOptions, discretize, hanging_lengths
 from .packing import node_arc_lengths
 from .path import P_LEG, P_T0, Leg, Path, default_legs, path_eval
 from . import steppers
+from . import winch as WI
 from .series import Traces, top_tension_at_vehicle
 from .stream import RunMeta, RunStatus, SampleBlock, SampleSink, concat_blocks
 from .steady_link import rigid_velocities, steady_solution, vehicle_frame_to_inertial
@@ -177,7 +178,9 @@ class SimResult:
       compile_seconds: of wall_seconds, the time spent compiling kernels (0 with a warm
       cache; towline.jit's count of numba compilations); stepper: 'rk4' | 'implicit'; stepper_stats
       (implicit, this run): steps, rejected, newton_failures, jacobians, rhs_evaluations;
-      checkpoint_error: the one-line reason the checkpoint could not be written, or None."""
+      checkpoint_error: the one-line reason the checkpoint could not be written, or None;
+      deployed_length_end: m, the cable's length in the water at the end (the winch's,
+      lumped/winch.py; r, v, tension are then of the line as it is then)."""
 
     status: RunStatus
     meta: RunMeta
@@ -194,6 +197,7 @@ class SimResult:
     stepper: str = "rk4"
     stepper_stats: dict[str, float] | None = None
     checkpoint_error: str | None = None
+    deployed_length_end: float = math.nan
 
     def summary(self) -> dict[str, Any]:
         """A JSON-able summary (what `towline simulate --json` prints)."""
@@ -201,7 +205,11 @@ class SimResult:
                 "t_end_s": self.t, "n_samples": self.status.n_samples, "dt_s": self.dt,
                 "steps": self.steps, "wall_seconds": self.wall_seconds,
                 "compile_seconds": self.compile_seconds,
-                "segments": self.meta.n_nodes - 1, "stepper": self.stepper,
+                "segments": int(self.meta.model_options.get("segments",
+                                                             self.meta.n_nodes - 1)),
+                "segments_end": int(self.r.shape[0] - 1),
+                "deployed_length_end_m": self.deployed_length_end,
+                "stepper": self.stepper,
                 "stepper_stats": self.stepper_stats,
                 "legs": [lg.to_dict() for lg in self.legs]}
 
@@ -295,6 +303,8 @@ class Simulation:
             self.path = Path(legs=legs, speed0=u0, curvature0=k0)
         umax = self.path.max_speed + system.current_speed
         self.disc = discretize(system, self.options, max_speed=3.0 * umax + 1e-9)
+        self.length = system.cable.length
+        self._winch_plan()
         o = self.options
         self.stepper = steppers.get(o.stepper)
         if _restart is not None:
@@ -304,14 +314,13 @@ class Simulation:
         else:
             wmin = min(self._window(i) for i in range(len(self.path.legs)))
             self.dt, self.k_out, self.block_steps = self.stepper.grid(o, self.disc.dt, wmin)
-        self.n = self.disc.n_segments + 1
+        self.n = self.n_stream
         self._check_window_samples()
         if self._scenario_given is not None:
             self.scenario = self._scenario_given
         else:  # SI, as resolved: the physics plus this run's [lumped] and [path]
             self.scenario = dict(system.to_dict(), lumped=self.options.to_dict(),
                                  path=dict(self.path.to_dict(), start=self.start))
-        self.length = system.cable.length
         self._steady: dict[int, Any] = {}
         self._refs: dict[int, Reference] = {}
         self._steady_initial = None
@@ -328,6 +337,8 @@ class Simulation:
             self._sampled0 = True
             self.ist = (np.ascontiguousarray(_restart["ist"], dtype=float)
                         if _restart.get("ist") is not None else None)
+            if self.winch is not None:
+                self.winch.restore(_restart["line_L0"], self.t_origin + self.step * self.dt)
         else:
             self.t_origin = self.path.t_start
             self.step = 0
@@ -339,7 +350,8 @@ class Simulation:
             self.cur_leg = 0
             self._sampled0 = False
             self.ist = None
-        self.ist = self.stepper.state(self.ist, self.length, self.step_tol, self.n, o)
+        self.ist = self.stepper.state(self.ist, self.length, self.step_tol,
+                                      self.r.shape[0], o)
         for i, lg in self._steady.items():
             if lg is not None:
                 self.legs[i].steady = self._steady_dict(lg, self.path.legs[i].kind)
@@ -352,6 +364,31 @@ class Simulation:
         the stepper's own error (which varies with the step size) stays well below the
         convergence tolerance and cannot keep a leg from converging."""
         return min(self.options.step_tol, 0.1 * self.options.tol)
+
+    # -- the winch (lumped/winch.py)
+    def _winch_plan(self) -> None:
+        """The winch's bookkeeping (lumped/winch.py WinchRun), or none for a line of fixed
+        length (then prm is the discretization's and nothing below changes)."""
+        self.winch = None
+        self.n_stream = self.disc.n_segments + 1
+        if not WI.has_winch(self.path.legs):
+            return
+        self.winch = WI.WinchRun(self.system, self.path, self.disc, self.options.damping_ratio)
+        if self.winch.d_max > self.length:  # the dt limits of the longest line (its tension)
+            umax = self.path.max_speed + abs(self.system.tow.current)
+            self.disc = discretize(self.system, self.options, max_speed=3.0 * umax + 1e-9,
+                                   max_tension=self.winch.max_tension())
+        self.n_stream = self.winch.n_stream
+
+    @property
+    def prm(self) -> np.ndarray:
+        """The kernels' packing of the line as it is (lumped/packing.py)."""
+        return self.disc.prm if self.winch is None else self.winch.prm
+
+    @property
+    def line(self):
+        """The line as it is (lumped/winch.py Line), None for a line of fixed length."""
+        return None if self.winch is None else self.winch.line
 
     # -- set-up
     def _leg_motion(self, i: int) -> tuple[float, float]:
@@ -434,8 +471,16 @@ class Simulation:
                     self.path.leg_starts[i])):
                 return None
             heading = float(self.path.state(t_ss)[9])
-        ref = leg_reference(self.system, self.options, u, k, cur, heading,
-                            profile=self.disc.profile)
+        if self.winch is not None and self.winch.leg_lengths[i] != self.length:
+            # the steady state of the line as the winch left it: the continuum at that
+            # length, the discrete one on the line's own segments (lumped/winch.py)
+            w = self.winch
+            ref = leg_reference(WI.system_at_length(self.system, w.leg_lengths[i]),
+                                self.options, u, k, cur, heading, profile=self.disc.profile,
+                                line=w.leg_lines[i])
+        else:
+            ref = leg_reference(self.system, self.options, u, k, cur, heading,
+                                profile=self.disc.profile)
         self._refs[i] = ref
         return ref
 
@@ -448,7 +493,7 @@ class Simulation:
                 "body_x": float(sol.body_offset["x"]), "body_z": float(sol.body_offset["z"])}
 
     def _initial_state(self) -> tuple[np.ndarray, np.ndarray]:
-        n = self.n
+        n = self.disc.n_segments + 1
         t0 = self.t_origin
         vs = self.path.state(t0)
         s = node_arc_lengths(self.disc.prm)
@@ -535,11 +580,20 @@ class Simulation:
             th = np.arctan2(-dn[:, :, 2], dn[:, :, 0])
             lag[turn] = np.sign(kt) * np.sum(_wrap(np.diff(th, axis=1)), axis=1)
         depth = vp[:, 1] - rr[:, 0, 1]
+        top = top_tension_at_vehicle(tt)
+        nd = np.full(k, rr.shape[1], dtype=np.int64)
+        if self.winch is not None:
+            w = self.winch
+            dl = w.deployed(t)
+            rr, vv, tt = w.pad(rr, "last"), w.pad(vv, "last"), w.pad(tt, 0.0)
+        else:
+            dl = np.full(k, float(self.length))
         return SampleBlock(t=t, r=rr.copy(), v=vv.copy(), tension=tt.copy(), vehicle_pos=vp,
                            vehicle_vel=st[:, 3:6].copy(), vehicle_heading=head,
                            body_radius=br, body_depth=depth,
-                           top_tension=top_tension_at_vehicle(tt), lag_angle=lag,
-                           convergence=np.full(k, np.nan), leg=leg)
+                           top_tension=top, lag_angle=lag,
+                           convergence=np.full(k, np.nan), leg=leg, deployed_length=dl,
+                           n_deployed=nd)
 
     def _vehicle_frame(self, r, vp, h):
         return frames.to_vehicle(r, vp, h)
@@ -648,7 +702,7 @@ class Simulation:
         lr.settle_time = h.settle_time(self.options.tol * self.length) - lr.t_start
         X = self._vehicle_frame(last.r[-1], last.vehicle_pos[-1], last.vehicle_heading[-1])
         # a slack top segment: the vehicle does not tow the cable; flagged, not a steady tow
-        lr.slack_top = bool(last.tension[-1][-1] <= 0.0)
+        lr.slack_top = bool(last.tension[-1][int(last.n_deployed[-1]) - 2] <= 0.0)
         lr.settled = {"body_radius": float(last.body_radius[-1]),
                       "body_depth": float(last.body_depth[-1]),
                       "top_tension": float(last.top_tension[-1]),
@@ -697,7 +751,8 @@ class Simulation:
             r=self.r, v=self.v, step=np.array(self.step), t_origin=np.array(self.t_origin),
             dt=np.array(self.dt), k_out=np.array(self.k_out),
             block_steps=np.array(self.block_steps), cur_leg=np.array(self.cur_leg),
-            **({"ist": self.ist} if self.ist is not None else {}), **arrays))
+            **({"ist": self.ist} if self.ist is not None else {}),
+            **({"line_L0": self.line.L0} if self.winch is not None else {}), **arrays))
 
     def _final_checkpoint(self, file) -> str | None:
         """Write the checkpoint at the end of a run: a second Ctrl-C / SIGTERM meanwhile is
@@ -743,7 +798,8 @@ class Simulation:
         rs = {"path": info["path"], "legs": info["legs"], "dt": data["dt"],
               "k_out": data["k_out"], "block_steps": data["block_steps"], "r": data["r"],
               "v": data["v"], "step": data["step"], "t_origin": data["t_origin"],
-              "cur_leg": data["cur_leg"], "ist": data.get("ist")}
+              "cur_leg": data["cur_leg"], "ist": data.get("ist"),
+              "line_L0": data.get("line_L0")}
         rs.update({k: data[k] for k in data if k.startswith(("h_", "tr_"))})
         try:
             return cls(system, options=opts, start=info.get("start", "straight"),
@@ -787,6 +843,9 @@ class Simulation:
         lr.t_converged = t_now
         self._settle(lr, self._last, verdict)
         self.path = self.path.with_leg_end(self.cur_leg, t_now)
+        if self.winch is not None:  # the legs after it now start: their winch plan too
+            self.winch.rebuild(self.path)
+            self.winch.sync(t_now)
         if self.cur_leg == len(self.path.legs) - 1:
             lr.t_end = t_now
             return verdict
@@ -817,13 +876,13 @@ class Simulation:
         steps0 = self.step
         compile0 = compile_seconds()
         o = self.options
-        nseg = self.n - 1
         cap = self.block_steps // self.k_out + 2
-        out_r = np.zeros((cap, self.n, 3))
-        out_v = np.zeros((cap, self.n, 3))
-        out_t = np.zeros((cap, nseg))
-        out_s = np.zeros(cap, dtype=np.int64)
-        ten = np.zeros(nseg)
+
+        def buffers(n):  # the kernels' sample buffers for a line of n nodes
+            return (np.zeros((cap, n, 3)), np.zeros((cap, n, 3)), np.zeros((cap, n - 1)),
+                    np.zeros(cap, dtype=np.int64), np.zeros(n - 1))
+
+        out_r, out_v, out_t, out_s, ten = buffers(self.r.shape[0])
         ist0 = self.ist.copy() if self.ist is not None else None
         checkpoint_error = None
 
@@ -845,7 +904,7 @@ class Simulation:
             for s in sinks:
                 s.open(meta)
                 opened.append(s)
-            K.tensions(self.r, self.v, self.disc.prm, ten)  # compiles (or loads the cache)
+            K.tensions(self.r, self.v, self.prm, ten)  # compiles (or loads the cache)
             if not self._sampled0:
                 steps = np.array([self.step], dtype=np.int64)
                 blk = self._make_block(steps, self.r[None], self.v[None], ten[None])
@@ -881,11 +940,23 @@ class Simulation:
                     # so the state, the step count, the history and a checkpoint always agree
                     with defer_sigint():
                         self._consistent = False
+                        wr = self.winch
+                        if wr is not None:  # nodes in or out at the top, then a block that
+                            # ends where the next one goes in or out
+                            changed, self.r, self.v, self.ist = wr.resize(
+                                self.t_origin + self.step * self.dt, self.r, self.v,
+                                self.ist, self.stepper)
+                            if changed:
+                                out_r, out_v, out_t, out_s, ten = buffers(self.r.shape[0])
+                            nsteps = wr.steps(self.t_origin, self.step, nsteps, self.dt)
                         code, done, ns = self.stepper.advance(
                             self.r, self.v, self.t_origin, self.step, nsteps, self.dt,
-                            self.k_out, self.disc.prm, self.path.pieces, self.path.table,
-                            self.path.y0, out_r, out_v, out_t, out_s, self.ist)
+                            self.k_out, self.prm, self.path.pieces, self.path.table,
+                            self.path.y0, out_r, out_v, out_t, out_s, self.ist,
+                            None if wr is None else wr.wch)
                         self.step += done
+                        if wr is not None:  # prm and the line at the state's time
+                            wr.sync(self.t_origin + self.step * self.dt)
                         sink_error = None
                         if ns:
                             steps = out_s[:ns].copy()
@@ -960,7 +1031,8 @@ class Simulation:
                     errs.append(e)
             if errs and status.reason != "error":
                 raise errs[0]
-        K.tensions(self.r, self.v, self.disc.prm, ten)
+        ten = np.zeros(self.r.shape[0] - 1)
+        K.tensions(self.r, self.v, self.prm, ten)
         res = SimResult(status=status, meta=meta,
                         samples=concat_blocks(blocks) if (keep_samples and blocks) else None,
                         legs=self.legs, t=status.t_end, r=self.r.copy(), v=self.v.copy(),
@@ -968,7 +1040,9 @@ class Simulation:
                         wall_seconds=time.perf_counter() - wall0,
                         compile_seconds=compile_seconds() - compile0,
                         stepper=o.stepper, stepper_stats=self._stats(ist0),
-                        checkpoint_error=checkpoint_error)
+                        checkpoint_error=checkpoint_error,
+                        deployed_length_end=(float(self.length) if self.winch is None else
+                                             float(self.winch.deployed(status.t_end)[0])))
         if status.reason == "blowup" and raise_on_blowup:
             raise SolverError(status.message)
         return res

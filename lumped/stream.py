@@ -71,6 +71,12 @@ class SampleBlock:
     convergence:     (k,) the convergence measure (dimensionless, relative to the cable length;
                      NaN until a full window of history exists).
     leg:             (k,) int, index of the vehicle's leg at each sample.
+    deployed_length: (k,) m, the cable's unstretched length in the water (the winch's, when a
+                     leg pays out or hauls in: lumped/winch.py; NaN if not given).
+    n_deployed:      (k,) int, nodes in the water, the vehicle's included (default n_nodes).
+                     Nodes from n_deployed on are still on the winch's drum: they sit at the
+                     tow point (positions and velocities the vehicle's) and their segments
+                     carry 0 N.
     """
 
     t: np.ndarray
@@ -86,6 +92,15 @@ class SampleBlock:
     lag_angle: np.ndarray
     convergence: np.ndarray
     leg: np.ndarray
+    deployed_length: np.ndarray | None = None
+    n_deployed: np.ndarray | None = None
+
+    def __post_init__(self):
+        k = self.t.shape[0]
+        if self.deployed_length is None:
+            object.__setattr__(self, "deployed_length", np.full(k, np.nan))
+        if self.n_deployed is None:
+            object.__setattr__(self, "n_deployed", np.full(k, self.r.shape[1], dtype=np.int64))
 
     def __len__(self) -> int:
         return int(self.t.shape[0])

@@ -12,8 +12,9 @@ stepper decides how to advance it (in the spirit of scipy's ``OdeSolver`` and Mo
   (state None) or the one a checkpoint kept, set to this run's step_tol (a float64 array
   saved in checkpoints, or None);
 * ``advance(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0, out_r, out_v,
-  out_ten, out_step, state) -> (code, steps done, samples written)``: kernel.run_block's
-  contract (codes kernel.OK / BLOWUP_NAN / BLOWUP_STRETCH);
+  out_ten, out_step, state, winch=None) -> (code, steps done, samples written)``:
+  kernel.run_block's contract (codes kernel.OK / BLOWUP_NAN / BLOWUP_STRETCH; winch: None for
+  a line of fixed length, else lumped/winch.py's array, and prm then follows it in place);
 * ``tol(state)``, ``set_tol(state, tol)``: its local error tolerance (fraction of the cable
   length; None for a fixed step), which the simulator tightens on a stalled leg;
 * ``stats(state, state0)``: counters of the run (or None); ``solver_meta(meta, step_tol)``:

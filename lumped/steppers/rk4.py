@@ -26,6 +26,9 @@ class RK4:
     def state(self, state, length, step_tol, n_nodes, options):
         return None
 
+    def resize_state(self, state, n_nodes, change):
+        return None  # nothing carried per node
+
     def tol(self, state):
         return None  # a fixed step: no error tolerance
 
@@ -33,9 +36,9 @@ class RK4:
         pass
 
     def advance(self, r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
-                out_r, out_v, out_ten, out_step, state):
+                out_r, out_v, out_ten, out_step, state, winch=None):
         return K.run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
-                           out_r, out_v, out_ten, out_step)
+                           out_r, out_v, out_ten, out_step, winch)
 
     def stats(self, state, state0):
         return None

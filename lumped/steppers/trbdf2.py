@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from .. import implicit as I
 from .. import kernel as K
 from .base import block_steps
@@ -29,6 +31,24 @@ class TRBDF2:
         state[I.S_TOL] = min(state[I.S_TOL], step_tol)
         return state
 
+    def resize_state(self, state, n_nodes, change):
+        """The carried state for a line of n_nodes nodes that gains (change +1: a node
+        inserted below the vehicle, lumped/winch.py) or loses (-1: node N-1 removed) one: the
+        last derivative of an inserted node is its lower neighbour's, and the next step
+        starts from a quarter of the last (the new node rings at its segment's transverse
+        period, which the error control then resolves: from the full step Newton failed 24
+        times in examples/payout-turn.toml's 240 s turn, 8 times so)."""
+        if state is None or state.shape[0] < I.N_IST + 3 * n_nodes:
+            return state
+        acc = state[I.N_IST:I.N_IST + 3 * (n_nodes - 1)].reshape(-1, 3)
+        if change > 0:
+            acc = np.concatenate([acc, acc[-1:]])
+        else:
+            acc = np.delete(acc, acc.shape[0] - 1, axis=0)
+        out = np.concatenate([state[:I.N_IST], acc.ravel(), np.zeros(3)])  # room: n nodes
+        out[I.S_H] *= 0.25
+        return out
+
     def tol(self, state):
         """The local error tolerance in use (fraction of the cable length)."""
         return float(state[I.S_TOL])
@@ -37,9 +57,9 @@ class TRBDF2:
         state[I.S_TOL] = tol
 
     def advance(self, r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
-                out_r, out_v, out_ten, out_step, state):
+                out_r, out_v, out_ten, out_step, state, winch=None):
         return I.run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
-                           out_r, out_v, out_ten, out_step, state)
+                           out_r, out_v, out_ten, out_step, state, winch)
 
     def stats(self, state, state0):
         keys = (I.S_STEPS, I.S_REJECT, I.S_NFAIL, I.S_NJAC, I.S_NRHS)

@@ -1,0 +1,608 @@
+"""Winch payout and haul-in: the deployed length against time, the top segment that follows
+it, and the nodes inserted and removed at the top (SI units).
+
+The winch (at the vehicle, node N) pays cable out or hauls it in at the rate ``dD/dt`` (m/s,
+> 0 out).  Only the TOP segment (N-1, joining node N-1 and the vehicle) changes: its
+unstretched length is ``L0_top(t) = D(t) - D_fix`` with ``D_fix`` the sum of the unstretched
+lengths of the segments below it, which stay as they are.  Within a block of steps the
+kernels set, at every stage time, the top segment's length-dependent fields and node N-1's
+mass from ``D(t)`` (:func:`apply`, lumped/packing.py layout):
+
+* ``L0``, ``1/L0``, half the wet weight ``w L0 / 2`` (Eq. 13) and half the normal added mass
+  ``m_a L0 / 2`` of segment N-1 (c_int / L0 stays: ``c_int = zeta L0 sqrt(EA m)``,
+  lumped/model.py);
+* node N-1's mass ``m_{N-1} = (its fixed part) + m L0 / 2`` and its mass-matrix constants;
+* I_MDOT = ``m (dD/dt) / 2`` (kg/s): the cable mass that node N-1 gains per second.  New cable
+  leaves the drum with the tow point's velocity ``v_N``, so node N-1 feels the momentum flux
+  ``I_MDOT (v_N - v_{N-1})`` (N; lumped/kernel.py): with the other half of the top segment's
+  mass on the prescribed vehicle node, the line gains momentum ``m (dD/dt) v_N``, exactly what
+  the paid-out cable carries.  Hauling in (dD/dt < 0) takes mass away at the same velocity.
+  (The fluid's added mass is not the cable's: it brings no momentum.)
+* I_L0DOT = ``dD/dt``: the top segment's internal damping acts on its strain rate,
+  ``d(L/L0)/dt = (dL/dt - (L/L0) dL0/dt) / L0`` (as MoorDyn's line damping does when its
+  unstretched length changes): paying out at speed u lengthens the segment at about u with
+  its strain unchanged, and a damping on dL/dt alone would add a spurious tension
+  ``c_int u / L0`` (~950 N at 1 m/s for examples/payout-turn.toml) and snap the top slack.
+
+Nodes.  Every top segment stays between ``L_nom`` and ``2 L_nom``, ``L_nom`` the top piece's
+segment length when the run starts (the segments of a piece between section joints and bodies
+are equal, lumped/model.py layout): past ``2 L_nom`` a node is inserted at ``L_nom`` above
+node N-1 (:meth:`Line.split`: the old top becomes a fixed segment of ``L_nom``, the new top
+has the rest); below ``L_nom`` node N-1 is removed (:meth:`Line.merge`) unless it is a section
+joint, an in-line body or the end body (then the winch may not haul in further:
+:func:`schedule` refuses such a plan).  So no segment is ever shorter than the line's own
+segments were: the RK4 stability limit of the run holds, whatever the winch does.  The
+inserted node lies on the old top segment's chord at ``L_nom`` of unstretched length from
+node N-1, with the velocity interpolated the same way: both new segments keep the old strain,
+and since the lumped masses are linear in the segment lengths the mass, momentum and centre
+of mass are conserved exactly.  A removed node's momentum goes to node N-2 (its mass grows by
+half of what the removed node carried) and to the vehicle; the velocity of node N-2 is set
+so that the momentum of the line (vehicle node's share included) is unchanged.
+
+Blocks end where the top length leaves ``[L_nom, 2 L_nom]`` (:func:`steps_in_range`, on the
+run's own time grid), and the node is inserted or removed between blocks: the kernels see a
+fixed node count, a restart from a checkpoint at any block end continues bit for bit.
+
+The schedule (:func:`schedule`): ``D(t)`` piecewise quadratic.  A leg with ``payout_rate``
+pays out (> 0) or hauls in (< 0) at that rate for its whole duration (the winch starts and
+stops at once: the rate jumps, the length stays continuous).  A leg with a target ``length``
+runs the winch on a trapezoidal speed profile from the leg's start: it accelerates at
+``winch_accel`` to ``winch_speed``, runs at that speed and decelerates at ``winch_accel`` to
+stop at the target exactly (a triangle peaking at ``sqrt(winch_accel |dL|)`` when the change
+``dL`` is shorter than ``winch_speed^2 / winch_accel``).
+
+Layout of the winch array ``wch`` (float64):
+
+=============  =====  ===============================================================
+index          unit   meaning
+=============  =====  ===============================================================
+W_DFIX         m      D_fix: unstretched length of segments 0 .. N-2
+W_LNOM         m      L_nom (see above)
+W_M            kg/m   mass per length of the top section
+W_W            N/m    wet weight per length of the top section (Eq. 13)
+W_MA           kg/m   normal added mass per length of the top section
+W_NMFIX        kg     node N-1's mass without the top segment's half (half of segment
+                      N-2's mass, plus a point body's virtual mass at the node)
+W_H1           kg     half the normal added mass of segment N-2 (0 when N = 1)
+W_NP           -      number of schedule pieces p
+then p rows    t0 (s), D0 (m), u0 (m/s), a (m/s^2): D(t) = D0 + u0 tau + a tau^2 / 2,
+of 4           tau = t - t0, from t0 to the next row's t0 (the last row: for ever)
+=============  =====  ===============================================================
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from towline.errors import InputError
+from towline.jit import njit
+
+from towline.steady import description as D
+
+from . import packing as P
+
+(W_DFIX, W_LNOM, W_M, W_W, W_MA, W_NMFIX, W_H1, W_NP) = range(8)
+N_WHDR = 8
+N_WCOL = 4
+#: m/s^2, the winch's acceleration when a leg gives a target length without winch_accel
+DEFAULT_WINCH_ACCEL = 0.1
+#: the top segment's bounds are L_nom (1 - EDGE) and 2 L_nom (1 + EDGE): a haul-in that
+#: returns exactly to the starting length (L_nom up to round-off) keeps the starting nodes
+EDGE = 1e-9
+
+
+@njit(inline="always")
+def deployed(wch, t):
+    """Deployed length D (m) and winch rate dD/dt (m/s) at time t (s)."""
+    p = int(wch[W_NP])
+    k = 0
+    while k + 1 < p and wch[N_WHDR + N_WCOL * (k + 1)] <= t:
+        k += 1
+    o = N_WHDR + N_WCOL * k
+    tau = t - wch[o]
+    if tau < 0.0:
+        tau = 0.0
+    u0 = wch[o + 2]
+    a = wch[o + 3]
+    return wch[o + 1] + tau * (u0 + 0.5 * a * tau), u0 + a * tau
+
+
+@njit(inline="always")
+def apply(prm, wch, t):
+    """Set prm's top segment (N-1), node N-1 and I_MDOT to the winch's state at time t (s)
+    (module docstring)."""
+    n = int(prm[P.I_NSEG])
+    j = n - 1
+    d, rate = deployed(wch, t)
+    L0 = d - wch[W_DFIX]
+    prm[P.seg(n, P.G_L0) + j] = L0
+    prm[P.seg(n, P.G_IL0) + j] = 1.0 / L0
+    prm[P.seg(n, P.G_HW) + j] = 0.5 * (wch[W_W] * L0)
+    h2 = 0.5 * (wch[W_MA] * L0)
+    prm[P.seg(n, P.G_HMA) + j] = h2
+    nm = wch[W_NMFIX] + 0.5 * (wch[W_M] * L0)
+    h1 = wch[W_H1]
+    a = nm + (h1 + h2)
+    prm[P.node(n, P.N_M) + j] = nm
+    prm[P.node(n, P.N_IA) + j] = 1.0 / a
+    prm[P.node(n, P.N_E1) + j] = a - h1
+    prm[P.node(n, P.N_E2) + j] = a - h2
+    prm[P.I_MDOT] = 0.5 * (wch[W_M] * rate)
+    prm[P.I_L0DOT] = rate
+
+
+@njit
+def apply_at(prm, wch, t):
+    """apply() from Python."""
+    apply(prm, wch, t)
+
+
+@njit
+def steps_in_range(wch, t_origin, step0, nmax, dt, lo, hi):
+    """How many steps from global step step0 (times t_origin + step dt, s) keep the top
+    segment's length within [lo, hi] (m): the first k in 1..nmax whose step step0 + k has
+    it outside, or nmax if none does."""
+    for k in range(1, nmax + 1):
+        d, _ = deployed(wch, t_origin + (step0 + k) * dt)
+        L0 = d - wch[W_DFIX]
+        if L0 > hi or L0 < lo:
+            return k
+    return nmax
+
+
+def schedule_array(pieces: np.ndarray) -> np.ndarray:
+    """A winch array holding only the schedule (for deployed_py)."""
+    hdr = np.zeros(N_WHDR)
+    hdr[W_NP] = pieces.shape[0]
+    return np.concatenate([hdr, np.ascontiguousarray(pieces, dtype=float).ravel()])
+
+
+def deployed_py(wch: np.ndarray, t) -> np.ndarray:
+    """D (m) at the times t (s), (k,), from Python."""
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    return np.array([_deployed1(wch, float(x)) for x in t])
+
+
+@njit
+def _deployed1(wch, t):
+    d, _ = deployed(wch, t)
+    return d
+
+
+# ----------------------------------------------------------------------------- schedule
+def _profile(t0: float, d0: float, target: float, speed: float, accel: float):
+    """Trapezoidal (or triangular) winch speed profile from d0 to target (m) starting at t0
+    (s): its pieces [(t0, D0, u0, a)] and the time it ends (s)."""
+    dl = target - d0
+    if dl == 0.0:
+        return [], t0
+    s = 1.0 if dl > 0 else -1.0
+    dist = abs(dl)
+    if dist >= speed * speed / accel:
+        ta = speed / accel
+        da = 0.5 * speed * ta
+        tc = (dist - 2.0 * da) / speed
+        rows = [(t0, d0, 0.0, s * accel), (t0 + ta, d0 + s * da, s * speed, 0.0),
+                (t0 + ta + tc, target - s * da, s * speed, -s * accel)]
+        return rows, t0 + 2.0 * ta + tc
+    up = math.sqrt(accel * dist)
+    ta = up / accel
+    rows = [(t0, d0, 0.0, s * accel), (t0 + ta, d0 + s * 0.5 * dist, s * up, -s * accel)]
+    return rows, t0 + 2.0 * ta
+
+
+def has_winch(legs) -> bool:
+    """True if any leg pays out or hauls in."""
+    return any(lg.payout_rate != 0.0 or lg.length is not None for lg in legs)
+
+
+def schedule(path, length0: float, d_min: float) -> np.ndarray:
+    """The pieces (p, 4) of D(t) for path (lumped/path.py Path; its known leg starts) from the
+    length length0 (m) at its start.  Legs whose start is not known yet (after an open-ended
+    leg the simulator has not ended) keep the length.  Raises InputError (naming the leg's
+    field) for a target the winch cannot reach within a leg's duration, or a length below
+    d_min (m) or not above 0."""
+    rows = [(path.t_start, length0, 0.0, 0.0)]
+    d = length0
+    starts = list(path.leg_starts)
+    for li, lg in enumerate(path.legs):
+        t0 = starts[li]
+        if not math.isfinite(t0):
+            break
+        t1 = starts[li + 1] if li + 1 < len(starts) else path.t_end
+        if li + 1 < len(starts) and not math.isfinite(t1):
+            t1 = math.inf
+        pre = f"path.legs[{li}]"
+        if lg.payout_rate != 0.0:
+            if not math.isfinite(t1):
+                raise InputError(f"{pre}.payout_rate", lg.payout_rate,
+                                 "a rate on a leg with a duration or an angle (a cable that "
+                                 "keeps paying out never settles: use a target length)")
+            rows.append((t0, d, lg.payout_rate, 0.0))
+            d = d + lg.payout_rate * (t1 - t0)
+            rows.append((t1, d, 0.0, 0.0))
+            field = f"{pre}.payout_rate"
+        elif lg.length is not None:
+            accel = lg.winch_accel if lg.winch_accel is not None else DEFAULT_WINCH_ACCEL
+            prof, t_done = _profile(t0, d, lg.length, lg.winch_speed, accel)
+            if t_done > t1 * (1.0 + 1e-12) + 1e-9:
+                raise InputError(f"{pre}.length", lg.length,
+                                 f"a length the winch reaches within the leg: from {d:.6g} m "
+                                 f"at {lg.winch_speed:g} m/s (accel {accel:g} m/s^2) it takes "
+                                 f"{t_done - t0:.6g} s, the leg lasts {t1 - t0:.6g} s")
+            rows.extend(prof)
+            d = float(lg.length)
+            rows.append((t_done, d, 0.0, 0.0))
+            field = f"{pre}.length"
+        else:
+            continue
+        if not d >= d_min * (1.0 - 1e-12):
+            raise InputError(field, getattr(lg, field.rsplit(".", 1)[1]),
+                             f"a deployed length >= {d_min:.6g} m at the leg's end (it would "
+                             f"be {d:.6g} m: the top section keeps at least one segment above "
+                             "its lowest joint, in-line body or the end body)")
+    # later rows at the same time replace earlier ones (a leg's start where the last ended)
+    out: list[tuple] = []
+    for r in rows:
+        while out and out[-1][0] >= r[0]:
+            out.pop()
+        out.append(r)
+    return np.array(out, dtype=float).reshape(-1, N_WCOL)
+
+
+def length_extremes(pieces: np.ndarray) -> tuple[float, float]:
+    """The smallest and largest D (m) of a schedule (its piece ends and turning points)."""
+    vals = [float(pieces[0, 1])]
+    for k in range(pieces.shape[0]):
+        t0, d0, u0, a = pieces[k]
+        vals.append(d0)
+        if k + 1 < pieces.shape[0]:
+            tau = pieces[k + 1, 0] - t0
+            vals.append(d0 + tau * (u0 + 0.5 * a * tau))
+            if a != 0.0 and 0.0 < -u0 / a < tau:
+                tt = -u0 / a
+                vals.append(d0 + tt * (u0 + 0.5 * a * tt))
+    return min(vals), max(vals)
+
+
+def system_at_length(system, length: float):
+    """The steady.model System with its line paid out or hauled in to length (m): the top
+    section (the cable itself if it has no sections) longer or shorter by the difference."""
+    dl = float(length) - system.cable.length
+    cable = replace(system.cable, length=float(length))
+    if not system.sections:
+        return replace(system, cable=cable)
+    secs = list(system.sections)
+    secs[-1] = replace(secs[-1], length=secs[-1].length + dl)
+    return replace(system, cable=cable, sections=tuple(secs))
+
+
+# ----------------------------------------------------------------------------- the line
+#: the per-segment arrays of a Line (first axis N): EA (N), the section records of
+#: steady/description.py (N, N_S) and the section index
+SEG_KEYS = ("EA", "sections", "section")
+
+
+@dataclass
+class Line:
+    """The deployed line: L0 (N,) m and the per-segment arrays of SEG_KEYS (EA in N, the
+    section records of steady/description.py, the section index), the point bodies [(node,
+    body record of steady/description.py)], the packing's scalars (rho, mu, current,
+    stretch_limit, profile_table), the damping ratio zeta (c_int = zeta L0 sqrt(EA m)) and
+    L_nom (m)."""
+
+    L0: np.ndarray
+    seg: dict
+    bodies: list
+    scalars: dict
+    zeta: float
+    l_nom: float
+
+    @property
+    def n(self) -> int:
+        return int(self.L0.shape[0])
+
+    @property
+    def m(self) -> np.ndarray:
+        """kg/m, the segments' mass per unstretched length."""
+        return self.seg["sections"][:, D.S_M]
+
+    def with_L0(self, L0: np.ndarray) -> "Line":
+        """This line (as the run started) with the segments L0 (m): segments beyond the
+        start's are the top section's (splits copy the top segment, merges remove one)."""
+        n = L0.shape[0]
+        n0 = self.n
+        if n <= n0:
+            seg = {k: np.concatenate([a[:n - 1], a[-1:]]) for k, a in self.seg.items()}
+        else:
+            seg = {k: np.concatenate([a, np.repeat(a[-1:], n - n0, axis=0)])
+                   for k, a in self.seg.items()}
+        return Line(L0=np.asarray(L0, dtype=float).copy(), seg=seg, bodies=self.bodies,
+                    scalars=self.scalars, zeta=self.zeta, l_nom=self.l_nom)
+
+    def pack(self) -> np.ndarray:
+        """prm for the line as it is (lumped/packing.py pack)."""
+        s = self.seg
+        c_int = self.zeta * self.L0 * np.sqrt(s["EA"] * self.m)
+        return P.pack(**self.scalars, L0=self.L0, EA=s["EA"], c_int=c_int,
+                      sections=s["sections"], bodies=self.bodies)
+
+    @property
+    def lo(self) -> float:
+        """m, a top segment shorter than this loses its lower node (if it can)."""
+        return self.l_nom * (1.0 - EDGE)
+
+    @property
+    def hi(self) -> float:
+        """m, a top segment longer than this gets a node inserted."""
+        return 2.0 * self.l_nom * (1.0 + EDGE)
+
+    def special_top(self) -> bool:
+        """Node N-1 may not be removed: the end body, an in-line body or a section joint."""
+        n = self.n
+        if n == 1:
+            return True
+        if any(int(b[0]) == n - 1 for b in self.bodies):
+            return True
+        return int(self.seg["section"][n - 2]) != int(self.seg["section"][n - 1])
+
+    def d_fix(self) -> float:
+        return float(np.sum(self.L0[:-1]))
+
+    def s_special(self) -> float:
+        """Arc length (m) of the highest node that can never be removed."""
+        n = self.n
+        top = int(self.seg["section"][n - 1])
+        k = n - 1  # lowest node of the top piece: walk down while nodes are removable
+        nodes = {int(b[0]) for b in self.bodies}
+        while k > 0 and k not in nodes and int(self.seg["section"][k - 1]) == top:
+            k -= 1
+        return float(np.sum(self.L0[:k]))
+
+    def winch(self, pieces: np.ndarray) -> np.ndarray:
+        """The winch array (module docstring) for this line and a schedule."""
+        n = self.n
+        rec = self.seg["sections"]
+        hdr = np.zeros(N_WHDR)
+        hdr[W_DFIX] = self.d_fix()
+        hdr[W_LNOM] = self.l_nom
+        hdr[W_M] = rec[n - 1, D.S_M]
+        hdr[W_W] = rec[n - 1, D.S_W]
+        hdr[W_MA] = rec[n - 1, D.S_MA]
+        nmfix = 0.0
+        if n >= 2:
+            nmfix = 0.5 * (rec[n - 2, D.S_M] * self.L0[n - 2])
+            hdr[W_H1] = 0.5 * (rec[n - 2, D.S_MA] * self.L0[n - 2])
+        nmfix += self._body_mass(n - 1)
+        hdr[W_NMFIX] = nmfix
+        hdr[W_NP] = pieces.shape[0]
+        return np.concatenate([hdr, np.ascontiguousarray(pieces, dtype=float).ravel()])
+
+    def _body_mass(self, node: int) -> float:
+        """kg, the virtual mass of the point bodies at node (Eq. 43)."""
+        return sum(float(b[1][D.B_M]) for b in self.bodies if int(b[0]) == node)
+
+    def split(self, l_top: float, r: np.ndarray, v: np.ndarray):
+        """Insert a node L_nom above node N-1 on a top segment of l_top (m): the new line and
+        the state (r, v) with the node on the chord (module docstring)."""
+        n = self.n
+        f = self.l_nom / l_top
+        rn = r[n - 1] + f * (r[n] - r[n - 1])
+        vn = v[n - 1] + f * (v[n] - v[n - 1])
+        L0 = np.concatenate([self.L0[:-1], [self.l_nom, l_top - self.l_nom]])
+        seg = {k: np.concatenate([a, a[-1:]]) for k, a in self.seg.items()}
+        line = Line(L0=L0, seg=seg, bodies=self.bodies, scalars=self.scalars, zeta=self.zeta,
+                    l_nom=self.l_nom)
+        return line, np.insert(r, n, rn, axis=0), np.insert(v, n, vn, axis=0)
+
+    def merge(self, l_top: float, r: np.ndarray, v: np.ndarray):
+        """Remove node N-1 below a top segment of l_top (m): the new line and state; node
+        N-2 takes the momentum the removed node carried beyond its own share (module
+        docstring)."""
+        n = self.n
+        m = self.m[n - 1]
+        lb = float(self.L0[n - 2])
+        L0 = np.concatenate([self.L0[:-2], [lb + l_top]])
+        seg = {k: a[:-1].copy() for k, a in self.seg.items()}
+        line = Line(L0=L0, seg=seg, bodies=self.bodies, scalars=self.scalars, zeta=self.zeta,
+                    l_nom=self.l_nom)
+        # momentum of nodes N-2, N-1 and the vehicle's share, before and after
+        m_low = 0.5 * self.m[n - 3] * self.L0[n - 3] if n >= 3 else 0.0
+        m_low += self._body_mass(n - 2)
+        m_a = m_low + 0.5 * m * lb  # node N-2 before
+        m_b = 0.5 * m * (lb + l_top)  # node N-1
+        m_c = 0.5 * m * l_top  # the vehicle's share
+        p = m_a * v[n - 2] + m_b * v[n - 1] + m_c * v[n]
+        m_a2 = m_low + 0.5 * m * (lb + l_top)
+        m_c2 = 0.5 * m * (lb + l_top)
+        v2 = np.delete(v, n - 1, axis=0)
+        v2[n - 2] = (p - m_c2 * v[n]) / m_a2
+        return line, np.delete(r, n - 1, axis=0), v2
+
+    def top_of(self, d: float) -> float:
+        """The top segment's unstretched length (m) at the deployed length d (m)."""
+        return d - self.d_fix()
+
+    def settle_layout(self, d: float) -> "Line":
+        """The line after the winch has brought it to d (m), with splits and merges as the
+        run makes them (the state is not needed: a layout only)."""
+        line = self
+        r = np.zeros((line.n + 1, 3))
+        v = np.zeros((line.n + 1, 3))
+        while True:
+            top = line.top_of(d)
+            if top > line.hi:
+                line, r, v = line.split(top, r, v)
+            elif top < line.lo and not line.special_top():
+                line, r, v = line.merge(top, r, v)
+            else:  # the top segment at d (a split or merge leaves it where it was made)
+                return replace(line, L0=np.concatenate([line.L0[:-1], [top]]))
+
+    def max_segments(self, d_max: float) -> int:
+        """The most segments the line can have at deployed lengths up to d_max (m)."""
+        s0 = self.s_special()
+        below = self.n - int(round((np.sum(self.L0) - s0) / self.l_nom))
+        k = int(math.floor((d_max - s0) / self.l_nom + 1e-9))
+        return max(self.n, below + max(1, k))
+
+    def mass(self) -> float:
+        """The cable's mass in the water (kg): sum of m L0 over the segments."""
+        return float(np.sum(self.m * self.L0))
+
+
+class WinchRun:
+    """A run's winch bookkeeping (lumped/simulate.py holds one when a leg pays out or hauls
+    in): the line as it is (``line``), its packing ``prm`` and winch array ``wch`` (the
+    kernels' arguments), the schedule of the path as far as it is known, the deployed length
+    and the line's layout at each leg's end (``leg_lengths``, ``leg_lines``: the legs'
+    steady references) and the stream's node count ``n_stream`` (the most nodes the plan can
+    need).  SI.
+
+    make() from the system, the path, the discretization and the options; then, between
+    blocks: resize() at the state's time (nodes in or out), steps() to cut a block where the
+    next node goes in or out, sync() after a block, rebuild() when a leg's end is decided."""
+
+    def __init__(self, system, path, disc, zeta: float):
+        import dataclasses
+
+        from .path import Path
+
+        self.system = system
+        self.length0 = float(system.cable.length)
+        self.line0 = line_of(disc, zeta)
+        self.d_min = self.line0.s_special() + self.line0.l_nom
+        self.lref = float(disc.prm[P.I_LREF])
+        # every leg given an end: the lengths do not depend on when the legs start
+        legs = [dataclasses.replace(lg, duration=1.0e6, until=None) if lg.open_ended else lg
+                for lg in path.legs]
+        plan = Path(legs=legs, speed0=path.speed0, heading0=path.heading0, pos0=path.pos0,
+                    curvature0=path.curvature0, t_start=path.t_start)
+        pcs = schedule(plan, self.length0, self.d_min)
+        wp = schedule_array(pcs)
+        ends = [plan.leg_starts[i + 1] if i + 1 < len(legs) else plan.t_end
+                for i in range(len(legs))]
+        self.leg_lengths = [float(deployed_py(wp, t1)[0]) for t1 in ends]
+        self.d_max = length_extremes(pcs)[1]
+        self.n_stream = self.line0.max_segments(self.d_max) + 1
+        self.leg_lines = []  # the line's layout at each leg's end, as the run makes it
+        line = self.line0
+        k = 0
+        for i, t1 in enumerate(ends):
+            while k < pcs.shape[0] and pcs[k, 0] < t1 + 1e-9:
+                line = line.settle_layout(float(deployed_py(wp, pcs[k, 0])[0]))
+                k += 1
+            line = line.settle_layout(self.leg_lengths[i])
+            self.leg_lines.append(line)
+        self.line = self.line0
+        self.rebuild(path)
+        self.repack(float(path.t_start))
+
+    def max_tension(self) -> float:
+        """N, the dt limits' tension bound (lumped/model.py discretize) for the longest line."""
+        fl = self.system.fluid
+        secs = self.system.line_sections()
+        w = max(abs(c.wet_weight(fl)) for c in secs)
+        return 3.0 * (abs(self.system.body.wet_weight(fl))
+                      + sum(abs(ib.body.wet_weight(fl)) for ib in self.system.inline)
+                      + math.fsum(abs(c.wet_weight(fl)) * c.length for c in secs)
+                      + w * max(0.0, self.d_max - self.length0)) + 1e-9
+
+    def rebuild(self, path) -> None:
+        """The schedule of path as it is known (again when a leg's end is decided: the legs
+        after it now start); prm keeps its state."""
+        self.pieces = schedule(path, self.length0, self.d_min)
+        self.wch = self.line.winch(self.pieces)
+
+    def repack(self, t: float) -> None:
+        """prm and the winch array of the line as it is, at time t (s).  The finite-difference
+        scale I_LREF stays the run's (the packing's mean would follow the top segment's length
+        at the moment of packing, and a restart would differ)."""
+        self.prm = self.line.pack()
+        self.prm[P.I_LREF] = self.lref
+        self.wch = self.line.winch(self.pieces)
+        apply_at(self.prm, self.wch, t)
+
+    def restore(self, L0: np.ndarray, t: float) -> None:
+        """The line of a checkpoint (its segments L0, m) at time t (s)."""
+        self.line = self.line0.with_L0(np.asarray(L0, dtype=float))
+        self.repack(t)
+
+    def deployed(self, t) -> np.ndarray:
+        return deployed_py(self.wch, t)
+
+    def sync(self, t: float) -> None:
+        """prm and the line's top segment at time t (s), after a block."""
+        apply_at(self.prm, self.wch, t)
+        self.line.L0[-1] = self.line.top_of(float(self.deployed(t)[0]))
+
+    def resize(self, t: float, r, v, ist, stepper):
+        """Insert or remove nodes at the top until the top segment is within its bounds at
+        time t (s): (changed, r, v, ist) with the stepper's carried state resized."""
+        d = float(self.deployed(t)[0])
+        changed = False
+        while True:
+            top = self.line.top_of(d)
+            n_old = self.line.n + 1
+            if top > self.line.hi:
+                self.line, r, v = self.line.split(top, r, v)
+                ist = stepper.resize_state(ist, n_old, +1)
+            elif top < self.line.lo and not self.line.special_top():
+                self.line, r, v = self.line.merge(top, r, v)
+                ist = stepper.resize_state(ist, n_old, -1)
+            else:
+                break
+            changed = True
+        if changed:
+            if self.line.n + 1 > self.n_stream:
+                from towline.errors import SolverError
+
+                raise SolverError(f"the line grew to {self.line.n + 1} nodes, more than the "
+                                  f"{self.n_stream} planned")
+            r, v = np.ascontiguousarray(r), np.ascontiguousarray(v)
+            self.repack(t)
+        return changed, r, v, ist
+
+    def steps(self, t_origin: float, step: int, nsteps: int, dt: float) -> int:
+        """nsteps cut where the top segment leaves its bounds (a node goes in or out there,
+        between blocks)."""
+        lo = -math.inf if self.line.special_top() else self.line.lo
+        return int(steps_in_range(self.wch, t_origin, step, nsteps, dt, lo, self.line.hi))
+
+    def pad(self, a: np.ndarray, fill) -> np.ndarray:
+        """(k, n_act, ...) sample arrays to the stream's (k, n_stream, ...): the nodes on the
+        drum at the tow point (fill 'last': the vehicle node repeated), their segments 0."""
+        k, na = a.shape[0], a.shape[1]
+        want = self.n_stream if a.ndim == 3 else self.n_stream - 1
+        if na == want:
+            return a
+        out = np.empty((k, want) + a.shape[2:])
+        out[:, :na] = a
+        out[:, na:] = a[:, na - 1:na] if fill == "last" else 0.0
+        return out
+
+
+def line_of(disc, zeta: float) -> Line:
+    """The Line of a lumped/model.py Discretization (its seg_props)."""
+    sp = disc.seg_props
+    L0 = np.asarray(sp["L0"], dtype=float).copy()
+    seg = {k: np.asarray(sp[k], dtype=float).copy() for k in SEG_KEYS}
+    return Line(L0=L0, seg=seg, bodies=list(sp["bodies"]), scalars=dict(sp["scalars"]),
+                zeta=zeta, l_nom=float(L0[-1]))
+
+
+def lumped_mass(prm: np.ndarray, m_top: float) -> float:
+    """The mass the lumped line carries (kg): the free nodes' masses (lumped/packing.py N_M:
+    the cable's halves plus the point bodies' virtual masses) plus the vehicle node's half of
+    the top segment, m_top L0_top / 2 (m_top: the top section's kg/m).  It equals the cable's
+    mass in the water, sum m L0 (m times the deployed length on a uniform line), plus the
+    bodies' virtual masses."""
+    n = int(prm[P.I_NSEG])
+    top = P.seg_slice(prm, P.G_L0)[n - 1]
+    return float(np.sum(P.node_slice(prm, P.N_M))) + 0.5 * (m_top * top)
+
+
+__all__ = ["Line", "WinchRun", "line_of", "schedule", "apply", "apply_at", "deployed", "steps_in_range",
+           "has_winch", "length_extremes", "lumped_mass", "DEFAULT_WINCH_ACCEL"]
