@@ -30,6 +30,10 @@ lag_angle          rad     angle about the turn centre by which the body trails 
 cable_angle        rad     angle of the top segment below the horizontal at the vehicle
 convergence        -       the convergence measure (fraction of the cable length; NaN until
                            a full window of the leg's history exists)
+deployed_length    m       cable paid out, unstretched (the winch's, lumped/winch.py; the
+                           cable length when no leg pays out or hauls in)
+n_deployed         -       nodes in the water, the vehicle's included (the rest are on the
+                           winch's drum, at the tow point)
 =================  ======  ==========================================================
 """
 
@@ -66,6 +70,8 @@ COLUMNS: dict[str, tuple[str, str]] = {
     "lag_angle": ("angle", "angle about the turn centre by which the body trails the vehicle"),
     "cable_angle": ("angle", "angle of the cable below the horizontal at the vehicle"),
     "convergence": ("dimensionless", "convergence measure (fraction of the cable length)"),
+    "deployed_length": ("length", "deployed cable length (unstretched)"),
+    "n_deployed": ("dimensionless", "nodes in the water (the vehicle's included)"),
 }
 
 
@@ -94,13 +100,17 @@ def body_frame(r_body: np.ndarray, vehicle_pos: np.ndarray, heading: np.ndarray)
 #: vehicle, and the block's own scalars)
 INPUTS = ("t", "leg", "vehicle_x", "vehicle_y", "vehicle_z", "vehicle_vx", "vehicle_vz",
           "vehicle_heading", "body_x", "body_y", "body_z", "body_depth", "body_radius",
-          "top_tension", "body_tension", "lag_angle", "cable_angle", "convergence")
+          "top_tension", "body_tension", "lag_angle", "cable_angle", "convergence",
+          "deployed_length", "n_deployed")
 
 
 def inputs(block: SampleBlock) -> dict[str, np.ndarray]:
     """The :data:`INPUTS` of every sample of ``block`` (SI, each ``(k,)``)."""
     r = block.r
-    top = r[:, -1] - r[:, -2]
+    # the top segment in the water (nodes beyond n_deployed are on the drum, lumped/stream.py)
+    top_i = np.asarray(block.n_deployed, dtype=np.int64) - 1
+    rows = np.arange(r.shape[0])
+    top = r[rows, top_i] - r[rows, top_i - 1]
     horiz = np.hypot(top[:, 0], top[:, 2])
     return {
         "t": block.t.astype(float), "leg": block.leg.astype(np.int64),
@@ -116,6 +126,8 @@ def inputs(block: SampleBlock) -> dict[str, np.ndarray]:
         "lag_angle": block.lag_angle.astype(float),
         "cable_angle": np.arctan2(top[:, 1], horiz),
         "convergence": block.convergence.astype(float),
+        "deployed_length": np.asarray(block.deployed_length, dtype=float),
+        "n_deployed": np.asarray(block.n_deployed, dtype=np.int64),
     }
 
 
@@ -146,6 +158,8 @@ def derive_from(x) -> dict[str, np.ndarray]:
         "body_radius": f["body_radius"], "top_tension": f["top_tension"],
         "body_tension": f["body_tension"], "lag_angle": f["lag_angle"],
         "cable_angle": f["cable_angle"], "convergence": f["convergence"],
+        "deployed_length": np.asarray(x["deployed_length"], dtype=float),
+        "n_deployed": np.asarray(x["n_deployed"]).astype(np.int64),
     }
 
 
