@@ -55,14 +55,14 @@ def _groups():
         "implicit": [
             ("towline.lumped.implicit", "run_block",
              (a(f8, 2), a(f8, 2), f8, i8, i8, f8, i8, a(f8, 1), a(f8, 2), a(f8, 2), f8,
-              a(f8, 3), a(f8, 3), a(f8, 2), a(i8, 1), a(f8, 1))),
+              a(f8, 3), a(f8, 3), a(f8, 2), a(i8, 1), a(f8, 1), t.none)),  # no winch
         ],
         # the MCAP encoders and the .rrd cable colours (logs/_encode.py, logs/rerun_sink.py)
         "logs": [
             ("towline.logs._encode", "encode_samples",
              (a(u1, 1), a(i8, 1), a(i8, 1), a(i8, 1), a(i8, 1), a(u1, 1), a(i8, 2), a(i8, 1),
               a(i8, 1), a(f8, 3), a(u1, 2), a(u1, 2), a(f8, 2), a(u1, 2), a(u1, 2), a(u1, 2),
-              a(u1, 2), a(f8, 2), a(u1, 2), f8, a(f8, 1), a(u1, 1))),
+              a(u1, 2), a(f8, 2), a(u1, 2), f8, a(f8, 1), a(u1, 1), a(i8, 1))),
             ("towline.logs._encode", "encode_scene",
              (a(u1, 1), a(u1, 1), a(i8, 2), a(u1, 1), a(i8, 2), i8, i8, a(f8, 3), a(f8, 2), i8,
               a(u1, 2), f8, a(f8, 1))),
