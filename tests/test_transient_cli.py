@@ -302,7 +302,10 @@ def test_unfinished_rrd_alone_exports_and_plots_what_it_holds(run, tmp_path, cap
     n = len(got["t"])
     assert 10 <= n < len(ref["t"]) - 10
     for k in ref:
-        np.testing.assert_array_equal(got[k], ref[k][:n], err_msg=k)
+        # the rate of turn is a central difference of the samples, one-sided at the ends
+        # (lumped/series.py): the cut file's last sample is an end, the finished run's not
+        m = n - 1 if k == "vehicle_turn_rate" else n
+        np.testing.assert_array_equal(got[k][:m], ref[k][:m], err_msg=k)
     capsys.readouterr()
     assert main(["plot", str(cut), "--out", str(tmp_path / "f"), "--format", "svg"]) == 0
     err = capsys.readouterr().err
