@@ -423,8 +423,9 @@ def _print_metrics(m, ou, out, interval: float) -> None:
                f"{_fmt(q.t_min - m.t_start, nd=4):>6s} {v(q.max):>10s} "
                f"{_fmt(q.t_max - m.t_start, nd=4):>6s} ")
         if m.settled:
-            ov = (f"{v(q.overshoot, 3)} ({_fmt(q.overshoot_percent, nd=2)} %)"
-                  if math.isfinite(q.overshoot) else "-")
+            ov = ("-" if not math.isfinite(q.overshoot) else
+                  f"{v(q.overshoot, 3)} ({_fmt(q.overshoot_percent, nd=2)} %)"
+                  if math.isfinite(q.overshoot_percent) else f"{v(q.overshoot, 3)} (no change)")
             row += f"{ov:>20s} {_fmt(q.settle_time, 's', nd=4):>8s}"
         else:
             row += f"{v(q.steady):>10s} {v(q.end_minus_steady, 4):>11s}"

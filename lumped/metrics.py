@@ -24,6 +24,11 @@ Definitions (per quantity ``x(t)`` over the leg's samples ``t_0 .. t_end``):
   ``|x - x_s| <= w`` for the last time (linear interpolation between the samples around the
   crossing), with ``w`` either absolute (``5m``: length quantities only) or a fraction of the
   change (``2%``, the control engineers' default).  0 when the leg never left the band.
+  The band is never narrower than the run's resolution (``resolution``: for a simulation, its
+  convergence tolerance: ``tol`` of the cable length for lengths, ``tol`` rad for angles,
+  ``tol`` of the largest top tension for forces): a leg that starts on its settled state
+  changes by round-off only, and 2 % of that is no band.  A change within the resolution is
+  no change: its overshoot has no percentage.
 * body-end slack: the body-end segment's tension is 0 at some sample (a slack cable at the
   body: the peaks of body tension there mean snatch loads).
 """
@@ -233,10 +238,11 @@ def settle_time(t: np.ndarray, x: np.ndarray, target: float, width: float) -> fl
 
 def quantity(name: str, t: np.ndarray, x: np.ndarray, *, settled: bool, band: SettleBand,
              steady: float = math.nan, kind: str | None = None,
-             t_start: float | None = None) -> Quantity | None:
+             t_start: float | None = None, resolution: float = 0.0) -> Quantity | None:
     """The metrics of one quantity (samples ``x`` at times ``t``, SI; the settling time from
     ``t_start``, default the first sample); None if no sample of ``x`` is finite (e.g. the
-    radius on a straight leg)."""
+    radius on a straight leg).  ``resolution`` (SI, >= 0): the smallest change that counts
+    and the narrowest settling band (module doc)."""
     kind = kind or KINDS.get(name, "dimensionless")
     ok = np.isfinite(x)
     if not np.any(ok):
@@ -247,11 +253,15 @@ def quantity(name: str, t: np.ndarray, x: np.ndarray, *, settled: bool, band: Se
     kw: dict[str, Any] = {}
     if settled and name in SETTLING:
         change = end - start
-        if change != 0.0:
+        if abs(change) > resolution:
             over = float(xx[imax]) - end if change > 0 else end - float(xx[imin])
             over = max(over, 0.0)
             kw.update(overshoot=over, overshoot_percent=100.0 * over / abs(change))
+        else:  # no change (within the resolution): how far it went either way, no percentage
+            kw.update(overshoot=max(float(xx[imax]) - end, end - float(xx[imin]), 0.0))
         w = band.width(kind, change)
+        if resolution > 0.0 and (math.isfinite(w) or band.relative):
+            w = max(w, resolution) if math.isfinite(w) else resolution
         t0 = float(t[0]) if t_start is None else float(t_start)
         kw.update(settled=end, band=w, settle_time=settle_time(tt, xx, end, w) - t0)
     if math.isfinite(steady):
@@ -264,19 +274,24 @@ def quantity(name: str, t: np.ndarray, x: np.ndarray, *, settled: bool, band: Se
 def leg_metrics(t: np.ndarray, series: Mapping[str, np.ndarray], *, settled: bool,
                 band: SettleBand, steady: Mapping[str, float] | None = None,
                 t_start: float | None = None, t_end: float | None = None,
-                message: str = "") -> LegMetrics:
+                message: str = "", resolution: Mapping[str, float] | None = None
+                ) -> LegMetrics:
     """The metrics of one leg from its samples: ``t`` (k,) s and ``series`` name -> (k,)
     arrays (SI; names of :data:`KINDS`, others ignored; ``body_tension`` also gives the
     slack flag).  ``settled``: the leg converged (its last sample is the settled state).
     ``steady``: the steady state of the leg's final motion (name -> SI value) if known.
-    t_start / t_end: the leg's (default: first / last sample time)."""
+    t_start / t_end: the leg's (default: first / last sample time).  ``resolution``: unit
+    kind (``length``, ``force``, ``angle``) -> the run's resolution in it (module doc; none
+    by default)."""
     t = np.asarray(t, dtype=float)
     steady = steady or {}
+    resolution = resolution or {}
     qs: dict[str, Quantity] = {}
     for name in KINDS:
         if name in series:
             q = quantity(name, t, np.asarray(series[name], dtype=float), settled=settled,
-                         band=band, steady=steady.get(name, math.nan), t_start=t_start)
+                         band=band, steady=steady.get(name, math.nan), t_start=t_start,
+                         resolution=resolution.get(KINDS[name], 0.0))
             if q is not None:
                 qs[name] = q
     slack = dict(body_slack=False)

@@ -1182,10 +1182,14 @@ class Simulation:
                     sol = min((rt.solution for rt in ref.roots),
                               key=lambda q: math.hypot(q.R0 - r1, q.depth - d1))
                     lr.steady = self._steady_dict(sol, self.path.legs[lr.index].kind)
+                tol = self.options.tol  # the run's resolution: its convergence tolerance
+                top = np.abs(ser["top_tension"])
+                res = {"length": tol * self.length, "angle": tol,
+                       "force": tol * float(np.max(top)) if np.all(np.isfinite(top)) else 0.0}
                 lr.metrics = leg_metrics(
                     cols["t"][sel], ser, settled=lr.converged,
                     band=band, steady=steady_reference(lr.steady), t_start=lr.t_start,
-                    t_end=t1)
+                    t_end=t1, resolution=res)
 
     def _stats(self, ist0) -> dict[str, float] | None:
         return self.stepper.stats(self.ist, ist0)

@@ -132,3 +132,28 @@ def test_the_simulator_keeps_every_column_the_metrics_read():
 
     assert set(TRACE_COLUMNS) == set(KINDS) | {"t", "leg"} and set(TRACE_COLUMNS) <= set(COLUMNS)
 
+
+
+def test_a_leg_that_starts_settled_has_no_change_and_settles_at_once():
+    # a leg that starts on its steady state: the depth moves by round-off only (1e-10 m), so
+    # 2 % of "the change" is no band, and a percentage of it no overshoot; with the run's
+    # resolution (1e-4 of a 1000 m cable: 0.1 m) the band is 0.1 m, the overshoot has no
+    # percentage and the settling time is 0 (it never left the band)
+    t = _grid(t_end=100.0, dt=1.0)
+    x = 372.582 + 1e-10 * np.sin(t)
+    bare = leg_metrics(t, {"body_depth": x}, settled=True, band=parse_band("2%"), t_start=T0)
+    assert bare.quantities["body_depth"].settle_time > 50.0  # 2 % of 1e-10 m: the noise
+    m = leg_metrics(t, {"body_depth": x}, settled=True, band=parse_band("2%"), t_start=T0,
+                    resolution={"length": 0.1})
+    q = m.quantities["body_depth"]
+    assert q.band == 0.1 and q.settle_time == 0.0
+    assert math.isnan(q.overshoot_percent) and 0.0 <= q.overshoot < 3e-10
+    # a real change is unaffected by a resolution below 2 % of it: 200 m -> 260 m, band 1.2 m
+    tau = 40.0
+    t = _grid()
+    x = 260.0 - 60.0 * np.exp(-(t - T0) / tau)
+    m = leg_metrics(t, {"body_depth": x}, settled=True, band=parse_band("2%"), t_start=T0,
+                    resolution={"length": 0.1})
+    q = m.quantities["body_depth"]
+    assert q.band == pytest.approx(1.2, abs=1e-6) and q.overshoot_percent == 0.0
+    assert q.settle_time == pytest.approx(tau * math.log(50.0), abs=1e-3)
