@@ -393,7 +393,7 @@ def _fmt(x: float, unit: str = "", nd: int = 4) -> str:
 _QLABEL = {"body_depth": "body depth", "layback": "layback", "lateral": "lateral (stbd)",
            "body_radius": "body radius", "top_tension": "top tension",
            "body_tension": "body tension", "lag_angle": "lag angle",
-           "cable_angle": "cable angle"}
+           "cable_angle": "cable angle", "deployed_length": "deployed length"}
 
 
 def _print_metrics(m, ou, out, interval: float) -> None:

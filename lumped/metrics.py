@@ -48,7 +48,9 @@ from towline.units import SI_UNIT, parse
 # quantity -> unit kind (towline/units.py)
 KINDS = {"body_depth": "length", "layback": "length", "lateral": "length",
          "body_radius": "length", "top_tension": "force", "body_tension": "force",
-         "lag_angle": "angle", "cable_angle": "angle"}
+         "lag_angle": "angle", "cable_angle": "angle",
+         # the winch's (lumped/winch.py): only in a run whose legs pay out or haul in
+         "deployed_length": "length"}
 #: the quantities whose overshoot and settling are reported
 SETTLING = ("body_depth", "layback", "lateral", "body_radius", "top_tension", "body_tension")
 DEFAULT_BAND = "2%"

@@ -170,11 +170,11 @@ def derive(block: SampleBlock) -> dict[str, np.ndarray]:
 
 #: the columns the transient metrics read (lumped/metrics.py KINDS, with t and leg)
 TRACE_COLUMNS = ("t", "leg", "body_depth", "layback", "lateral", "body_radius", "top_tension",
-                 "body_tension", "lag_angle", "cable_angle")
+                 "body_tension", "lag_angle", "cable_angle", "deployed_length")
 
 
 class Traces:
-    """The columns the transient metrics read, block by block: ten numbers a sample, kept
+    """The columns the transient metrics read, block by block: eleven numbers a sample, kept
     also when the run keeps no samples (a fraction of a sample block's node arrays)."""
 
     def __init__(self):

@@ -1174,7 +1174,8 @@ class Simulation:
             if np.any(sel):
                 own = cols["leg"][sel] == lr.index  # radius, lag: about this leg's centre
                 ser = {k: (np.where(own, v[sel], np.nan) if k in ("body_radius", "lag_angle")
-                           else v[sel]) for k, v in cols.items()}
+                           else v[sel]) for k, v in cols.items()
+                       if k != "deployed_length" or self.winch is not None}
                 ref = self._refs.get(lr.index)
                 if not lr.open_ended and ref is not None and ref.ok and len(ref.roots) > 1:
                     # a fixed leg's own steady state: the root nearest its end state
