@@ -81,6 +81,26 @@ COMMANDS: dict[str, Expect] = {
     "towline steady --scenario examples/towed-sled.toml":
         Expect(out=(r" 1 +202\.6[5-9]\d* +605\.[6-7]\d* +\d+\.\d+ +978[12]\.\d+ ",)),
     "towline steady --json out.json --points 201": Expect(files=("out.json",)),
+    # the figures of README.md's "Real tows" section (the rows: R0, depth, T body, T vehicle;
+    # depth, behind, to starboard)
+    "towline steady --scenario examples/depressor-tow.toml":
+        Expect(out=(r"\n 1 +707\.58\d* +432\.65\d* +\d+\.\d+ +8530\.\d+ ",)),
+    "towline steady --scenario examples/sheared-current.toml":
+        Expect(out=(r"\n 1 +373\.6\d* +\d+\.\d+ +51\.[78]\d* ",)),
+    "towline simulate --scenario examples/payout-turn.toml --no-logs":
+        Expect(out=("status: converged",
+                    r"body depth \(m\) +35\.97\d* +55\.3\d* +35\.97\d* +0 +62\.9\d* +102 ",
+                    r"deployed length \(m\) +150 +250 +150 +0 +250 ")),
+    "towline simulate --scenario examples/ship-turn.toml --no-logs":
+        Expect(out=("status: finished", r"leg 1 \(track, 300 s\)")),
+    "towline validate --case grading-straight-tow --case grading-turn":
+        Expect(out=("0 failing", r"N=40 graded: depth error +3\.7\d*e-05",
+                    r"N=40 graded: body-end segment T error / T\(l\) +5\.[56]\d*e-04",
+                    r"N=40 mild: straight-tow depth error +6\.2\d*e-04",
+                    r"N=40 mild: straight-tow body-end segment T error / T\(l\) +0\.0077\d*",
+                    r"N=40 mild: turn radius error vs uniform's +0\.0039[5-9]\d* +0\.0038",
+                    r"best grading: turn radius error \(stays above the 0\.2 % target\) +0\.0036",
+                    r"N=60 mild: turn radius error +0\.0017\d*", r"\(uniform: 2\.46 %\)")),
     "towline steady --stability 80": Expect(out=("N = 80,", r"\n 1 stable ")),
     "towline steady sweep --param speed --values 2kn:10kn:9 --out figs/":
         Expect(out=("over 9 values", "1 branch"),
@@ -113,6 +133,10 @@ COMMANDS: dict[str, Expect] = {
     "towline replay runs/sled.mcap --no-viewer":
         Expect(out=(r"wrote runs/sled-2\.rrd \(\d+ samples",), files=("runs/sled-2.rrd",),
                needs=(SLED,)),
+    "towline export runs/sled.rrd --csv sled.csv --every 10s":
+        Expect(out=(r"wrote sled\.csv \(\d+ samples",), files=("sled.csv",), needs=(SLED,)),
+    "towline plot runs/sled.mcap --out figs/sled":
+        Expect(files=("figs/sled/sled-history.png", "figs/sled/sled-plan.png"), needs=(SLED,)),
     "towline validate --list": Expect(out=("whoi-towed", "fast", "full")),
     "towline validate --case whoi-towed --out report/":
         Expect(out=("whoi-towed", "0 failing"), files=("report/REPORT.md",)),
