@@ -930,8 +930,9 @@ class Simulation:
         compile0 = compile_seconds()
         o = self.options
         cap = self.block_steps // self.k_out + 2  # the most samples a block writes
-        # the most blocks in a batch: one with a winch (nodes go in or out between blocks)
-        nb = 1 if self.winch is not None else max(1, BATCH_SAMPLES // cap)
+        # the most blocks in a batch (with a winch a batch also ends before the block that
+        # puts a node in or takes one out: _step_blocks)
+        nb = max(1, BATCH_SAMPLES // cap)
 
         def buffers(n):  # the kernels' sample buffers for nb blocks of a line of n nodes
             return (np.zeros((nb * cap, n, 3)), np.zeros((nb * cap, n, 3)),
@@ -1120,7 +1121,7 @@ class Simulation:
                 out_r[s1:s1 + cap], out_v[s1:s1 + cap], out_t[s1:s1 + cap],
                 out_s[s1:s1 + cap], self.ist, None if wr is None else wr.wch)
             self.step += done
-            if wr is not None:  # prm and the line at the state's time (a batch is one block)
+            if wr is not None:  # prm and the line at the state's time (at this block end)
                 wr.sync(self.t_origin + self.step * self.dt)
             s1 += ns
             ends.append(_BlockEnd(code, s1, self.step, self.r.copy(), self.v.copy(),
@@ -1131,6 +1132,10 @@ class Simulation:
             nsteps = self._next_block()
             if nsteps <= 0:
                 return ends
+            if wr is not None:  # nodes go in or out between batches: the buffers' node count
+                if wr.needs_resize(self.t_origin + self.step * self.dt):
+                    return ends
+                nsteps = wr.steps(self.t_origin, self.step, nsteps, self.dt)
 
     def _block_ends(self, ends, out_r, out_v, out_t, out_s
                     ) -> tuple[int, str, SampleBlock | None]:
@@ -1149,6 +1154,8 @@ class Simulation:
         code, stop = K.OK, ""
         for e in ends:
             self.r, self.v, self.ist, self.step, code = e.r, e.v, e.ist, e.step, e.code
+            if self.winch is not None and len(ends) > 1:  # prm and the line at this end
+                self.winch.sync(self.t_origin + self.step * self.dt)
             path0, tol0 = self.path, self.stepper.tol(self.ist)
             if e.samples > s0:
                 self._add_history(batch, runs, s0, e.samples)

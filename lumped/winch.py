@@ -538,6 +538,21 @@ class WinchRun:
         apply_at(self.prm, self.wch, t)
         self.line.L0[-1] = self.line.top_of(float(self.deployed(t)[0]))
 
+    def _change(self, d: float) -> int:
+        """+1 if the top segment at the deployed length d (m) is past its upper bound (a node
+        goes in), -1 if below its lower one and node N-1 may go (a node goes out), else 0."""
+        top = self.line.top_of(d)
+        if top > self.line.hi:
+            return 1
+        if top < self.line.lo and not self.line.special_top():
+            return -1
+        return 0
+
+    def needs_resize(self, t: float) -> bool:
+        """True if resize() at time t (s) would insert or remove a node (lumped/simulate.py
+        ends a batch of blocks there: the kernels' buffers have the node count of a batch)."""
+        return self._change(float(self.deployed(t)[0])) != 0
+
     def resize(self, t: float, r, v, ist, stepper):
         """Insert or remove nodes at the top until the top segment is within its bounds at
         time t (s): (changed, r, v, ist) with the stepper's carried state resized."""
@@ -546,14 +561,14 @@ class WinchRun:
         while True:
             top = self.line.top_of(d)
             n_old = self.line.n + 1
-            if top > self.line.hi:
+            change = self._change(d)
+            if change > 0:
                 self.line, r, v = self.line.split(top, r, v)
-                ist = stepper.resize_state(ist, n_old, +1)
-            elif top < self.line.lo and not self.line.special_top():
+            elif change < 0:
                 self.line, r, v = self.line.merge(top, r, v)
-                ist = stepper.resize_state(ist, n_old, -1)
             else:
                 break
+            ist = stepper.resize_state(ist, n_old, change)
             changed = True
         if changed:
             if self.line.n + 1 > self.n_stream:

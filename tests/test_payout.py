@@ -352,3 +352,56 @@ def test_ctrl_c_during_a_payout_keeps_a_checkpoint_that_continues_exactly(steppe
     rest.run()
     np.testing.assert_array_equal(rest.r, whole.r)
     np.testing.assert_array_equal(rest.v, whole.v)
+
+
+@pytest.mark.parametrize("stepper", STEPPERS)
+def test_batches_of_blocks_with_a_winch_run_as_one_block_at_a_time(stepper, monkeypatch):
+    """With a winch, blocks are stepped in batches too (a batch ends before the block that
+    puts a node in or takes one out): a payout, a haul-in and a leg that ends when it
+    converges (its decision voids the blocks stepped after it in the batch) give, bit for
+    bit, what one block at a time gives."""
+    import towline.lumped.simulate as S
+
+    legs = [Leg(kind="straight", duration=40.0, payout_rate=1.0),
+            Leg(kind="straight", duration=20.0, payout_rate=-0.5),
+            Leg(kind="straight", until="converged")]
+
+    def run(batch):
+        monkeypatch.setattr(S, "BATCH_SAMPLES", batch)
+        sim = _sim(legs, stepper)
+        calls = []
+        adv = sim.stepper.advance
+
+        def counted(*a):
+            calls.append(int(a[3]))
+            return adv(*a)
+
+        sim.stepper = replace_advance(sim.stepper, counted)
+        return sim, sim.run(), calls
+
+    batch = S.BATCH_SAMPLES
+    one, r1, c1 = run(1)
+    many, rb, cb = run(batch)
+    assert r1.status.reason == "converged" and rb.status == r1.status
+    assert len(c1) == len(set(c1))  # one block at a time: nothing stepped in vain
+    assert len(cb) > len(c1), "no decision voided blocks of a batch"
+    assert int(r1.samples.n_deployed.max()) > int(r1.samples.n_deployed[0])
+    for f in r1.samples.__dataclass_fields__:
+        np.testing.assert_array_equal(getattr(rb.samples, f), getattr(r1.samples, f), err_msg=f)
+    assert [lg.to_dict() for lg in rb.legs] == [lg.to_dict() for lg in r1.legs]
+    assert rb.steps == r1.steps and rb.stepper_stats == r1.stepper_stats
+    np.testing.assert_array_equal(rb.r, r1.r)
+    np.testing.assert_array_equal(rb.v, r1.v)
+    np.testing.assert_array_equal(many.line.L0, one.line.L0)
+    np.testing.assert_array_equal(many.prm, one.prm)
+
+
+class replace_advance:
+    """A stepper whose advance is another function (the rest: the stepper's own)."""
+
+    def __init__(self, stepper, advance):
+        self._s = stepper
+        self.advance = advance
+
+    def __getattr__(self, name):
+        return getattr(self._s, name)
