@@ -33,11 +33,31 @@ joint, an in-line body or the end body (then the winch may not haul in further:
 :func:`schedule` refuses such a plan).  So no segment is ever shorter than the line's own
 segments were: the RK4 stability limit of the run holds, whatever the winch does.  The
 inserted node lies on the old top segment's chord at ``L_nom`` of unstretched length from
-node N-1, with the velocity interpolated the same way: both new segments keep the old strain,
-and since the lumped masses are linear in the segment lengths the mass, momentum and centre
-of mass are conserved exactly.  A removed node's momentum goes to node N-2 (its mass grows by
-half of what the removed node carried) and to the vehicle; the velocity of node N-2 is set
-so that the momentum of the line (vehicle node's share included) is unchanged.
+node N-1, its velocity interpolated the same way between node N-1's and the velocity of the
+cable where it leaves the drum, ``v_N - (dD/dt) (L / L0) t`` (:func:`drum_velocity`; t the
+top segment's unit tangent toward the vehicle): the material the vehicle node's half of the
+top segment stands for is cable, not drum, and moves so.  Both new segments then keep the old
+strain AND its rate (interpolating toward v_N itself gave the lower one the strain rate
+(dD/dt) / l_top and the upper one its opposite: a jump of 2 c_int (dD/dt) / l_top between
+them, ~950 N at 1 m/s in examples/payout-turn.toml, that yanked the new node along the line
+at every insertion), and since the lumped masses are linear in the segment lengths the mass
+and the momentum (the vehicle node's share at the drum's cable velocity) are conserved
+exactly; with the winch at rest that is v_N.  Then (:meth:`WinchRun.settle_inserted`) the
+node is moved across the chord to where the loads it now carries (its halves of the two
+segments' weight and drag, Eq. 13 and the drag laws, which the old top segment lumped on its
+ends) balance the tension's restoring force, one step of the string's transverse stiffness
+``T_a / l_a + T_b / l_b`` (N/m): left on the chord it starts that far from its balance and
+rings at its transverse period (about 1 s and a few cm in examples/payout-turn.toml), which
+the implicit stepper's error control then resolves with steps of tenths of a second after
+every insertion.  The move is across the chord, by a few thousandths of the segment length:
+mass and momentum stay as they are, the strains grow by the square of that fraction.  A
+removed node's momentum goes to node N-2 (its mass grows by half of what the removed node
+carried) and to the vehicle; the velocity of node N-2 is set so that the momentum of the line
+(vehicle node's share included, at the drum's cable velocity
+before and after) is unchanged.  (The kernels' momentum flux I_MDOT (v_N - v_{N-1}) takes new
+cable as leaving at v_N; on the drum's cable velocity it would differ by I_MDOT (dD/dt)
+(L / L0) t, m (dD/dt)^2 / 2 along the line: 0.18 N in examples/payout-turn.toml against
+~700 N of top tension.)
 
 Blocks end where the top length leaves ``[L_nom, 2 L_nom]`` (:func:`steps_in_range`, on the
 run's own time grid), and the node is inserted or removed between blocks: the kernels see a
@@ -170,6 +190,11 @@ def deployed_py(wch: np.ndarray, t) -> np.ndarray:
 def _deployed1(wch, t):
     d, _ = deployed(wch, t)
     return d
+
+
+@njit
+def _deployed_rate(wch, t):
+    return deployed(wch, t)
 
 
 # ----------------------------------------------------------------------------- schedule
@@ -385,23 +410,25 @@ class Line:
         """kg, the virtual mass of the point bodies at node (Eq. 43)."""
         return sum(float(b[1][D.B_M]) for b in self.bodies if int(b[0]) == node)
 
-    def split(self, l_top: float, r: np.ndarray, v: np.ndarray):
-        """Insert a node L_nom above node N-1 on a top segment of l_top (m): the new line and
-        the state (r, v) with the node on the chord (module docstring)."""
+    def split(self, l_top: float, r: np.ndarray, v: np.ndarray, rate: float = 0.0):
+        """Insert a node L_nom above node N-1 on a top segment of l_top (m) while the winch
+        runs at rate (m/s): the new line and the state (r, v) with the node on the chord, its
+        velocity interpolated between node N-1's and the cable's at the drum (module
+        docstring)."""
         n = self.n
         f = self.l_nom / l_top
         rn = r[n - 1] + f * (r[n] - r[n - 1])
-        vn = v[n - 1] + f * (v[n] - v[n - 1])
+        vn = v[n - 1] + f * (drum_velocity(r[n - 1], r[n], v[n], l_top, rate) - v[n - 1])
         L0 = np.concatenate([self.L0[:-1], [self.l_nom, l_top - self.l_nom]])
         seg = {k: np.concatenate([a, a[-1:]]) for k, a in self.seg.items()}
         line = Line(L0=L0, seg=seg, bodies=self.bodies, scalars=self.scalars, zeta=self.zeta,
                     l_nom=self.l_nom)
         return line, np.insert(r, n, rn, axis=0), np.insert(v, n, vn, axis=0)
 
-    def merge(self, l_top: float, r: np.ndarray, v: np.ndarray):
-        """Remove node N-1 below a top segment of l_top (m): the new line and state; node
-        N-2 takes the momentum the removed node carried beyond its own share (module
-        docstring)."""
+    def merge(self, l_top: float, r: np.ndarray, v: np.ndarray, rate: float = 0.0):
+        """Remove node N-1 below a top segment of l_top (m) while the winch runs at rate
+        (m/s): the new line and state; node N-2 takes the momentum the removed node carried
+        beyond its own share (module docstring)."""
         n = self.n
         m = self.m[n - 1]
         lb = float(self.L0[n - 2])
@@ -415,11 +442,12 @@ class Line:
         m_a = m_low + 0.5 * m * lb  # node N-2 before
         m_b = 0.5 * m * (lb + l_top)  # node N-1
         m_c = 0.5 * m * l_top  # the vehicle's share
-        p = m_a * v[n - 2] + m_b * v[n - 1] + m_c * v[n]
+        p = m_a * v[n - 2] + m_b * v[n - 1] + m_c * drum_velocity(r[n - 1], r[n], v[n], l_top,
+                                                                  rate)
         m_a2 = m_low + 0.5 * m * (lb + l_top)
         m_c2 = 0.5 * m * (lb + l_top)
         v2 = np.delete(v, n - 1, axis=0)
-        v2[n - 2] = (p - m_c2 * v[n]) / m_a2
+        v2[n - 2] = (p - m_c2 * drum_velocity(r[n - 2], r[n], v[n], lb + l_top, rate)) / m_a2
         return line, np.delete(r, n - 1, axis=0), v2
 
     def top_of(self, d: float) -> float:
@@ -556,16 +584,19 @@ class WinchRun:
     def resize(self, t: float, r, v, ist, stepper):
         """Insert or remove nodes at the top until the top segment is within its bounds at
         time t (s): (changed, r, v, ist) with the stepper's carried state resized."""
-        d = float(self.deployed(t)[0])
+        d, rate = _deployed_rate(self.wch, float(t))
         changed = False
+        change_last = 0
         while True:
             top = self.line.top_of(d)
             n_old = self.line.n + 1
             change = self._change(d)
+            if change:
+                change_last = change
             if change > 0:
-                self.line, r, v = self.line.split(top, r, v)
+                self.line, r, v = self.line.split(top, r, v, rate)
             elif change < 0:
-                self.line, r, v = self.line.merge(top, r, v)
+                self.line, r, v = self.line.merge(top, r, v, rate)
             else:
                 break
             ist = stepper.resize_state(ist, n_old, change)
@@ -578,7 +609,39 @@ class WinchRun:
                                   f"{self.n_stream} planned")
             r, v = np.ascontiguousarray(r), np.ascontiguousarray(v)
             self.repack(t)
+            if change_last > 0:
+                self.settle_inserted(r, v)
         return changed, r, v, ist
+
+    def settle_inserted(self, r: np.ndarray, v: np.ndarray) -> None:
+        """Move the node just inserted below the vehicle (N-1, on the old top segment's
+        chord) across that chord toward its balance (module docstring), in place: the
+        displacement a_perp M / (T_a / l_a + T_b / l_b) (m), with a_perp (m/s^2) the part of
+        its acceleration (lumped/kernel.py rhs, prm of the line as it now is) across the
+        chord, M (kg) its transverse mass with the added mass (packing N_IA), T (N) and l (m)
+        the tensions and lengths of the segments below and above it.  Left on the chord if a
+        segment is slack or the move would exceed a quarter of the shorter one (the balance
+        is then not near)."""
+        from . import kernel as K
+
+        n = self.line.n
+        j = n - 1
+        if j < 1:
+            return
+        acc = np.empty((n, 3))
+        ten = np.empty(n)
+        K.rhs(r, v, self.prm, acc, ten)
+        u = r[n] - r[j - 1]
+        u = u / np.linalg.norm(u)
+        a_perp = acc[j] - float(np.dot(acc[j], u)) * u
+        la = float(np.linalg.norm(r[j] - r[j - 1]))
+        lb = float(np.linalg.norm(r[n] - r[j]))
+        k = ten[j - 1] / la + ten[j] / lb
+        if not (ten[j - 1] > 0.0 and ten[j] > 0.0 and math.isfinite(k)):
+            return
+        d = a_perp / (self.prm[P.node(n, P.N_IA) + j] * k)
+        if np.all(np.isfinite(d)) and float(np.linalg.norm(d)) < 0.25 * min(la, lb):
+            r[j] += d
 
     def steps(self, t_origin: float, step: int, nsteps: int, dt: float) -> int:
         """nsteps cut where the top segment leaves its bounds (a node goes in or out there,
@@ -597,6 +660,18 @@ class WinchRun:
         out[:, :na] = a
         out[:, na:] = a[:, na - 1:na] if fill == "last" else 0.0
         return out
+
+
+def drum_velocity(r_low: np.ndarray, r_top: np.ndarray, v_top: np.ndarray, l0: float,
+                  rate: float) -> np.ndarray:
+    """The cable's velocity (m/s) where it leaves the drum at the tow point: the tow point's
+    v_top less the payout along the top segment (from r_low to r_top, m; unstretched length
+    l0, m), rate (L / l0) t (rate: dD/dt, m/s; L / l0 the stretch; t the unit tangent toward
+    the tow point).  The material the vehicle node's half of the top segment stands for
+    moves with it (module docstring)."""
+    if rate == 0.0:
+        return v_top
+    return v_top - (rate / l0) * (r_top - r_low)
 
 
 def line_of(disc, zeta: float) -> Line:

@@ -83,10 +83,13 @@ def test_payout_then_equal_haul_in_returns_to_the_starting_state(stepper):
 
 
 @pytest.mark.parametrize("stepper", STEPPERS)
-def test_mass_in_the_water_is_m_times_the_deployed_length(stepper):
-    """At every block end of a payout and haul-in: the lumped masses (free nodes plus the
-    vehicle's half of the top segment) equal m times the deployed length plus the body's
-    virtual mass, to round-off."""
+def test_mass_in_the_water_is_m_times_the_deployed_length(stepper, monkeypatch):
+    """At every block end of a payout and haul-in (one block per batch: the sinks see each):
+    the lumped masses (free nodes plus the vehicle's half of the top segment) equal m times
+    the deployed length plus the body's virtual mass, to round-off."""
+    import towline.lumped.simulate as S
+
+    monkeypatch.setattr(S, "BATCH_SAMPLES", 1)
     sysm = _system()
     legs = [Leg(kind="straight", duration=25.0, payout_rate=1.5),
             Leg(kind="straight", duration=25.0, payout_rate=-1.0)]
@@ -132,18 +135,54 @@ def test_node_insertion_and_removal_conserve_mass_and_momentum():
         nm[0] += sim.system.body.virtual_mass(sim.system.fluid)
         return nm
 
+    def momentum(ln, r, v, rate):  # the vehicle's share moves with the cable at the drum
+        m = masses(ln)
+        vd = WI.drum_velocity(r[-2], r[-1], v[-1], float(ln.L0[-1]), rate)
+        return (m[:-1, None] * v[:-1]).sum(axis=0) + m[-1] * vd
+
     top = 1.9 * line.l_nom * 1.1
     big = replace(line, L0=np.concatenate([line.L0[:-1], [top]]))
-    for op, ln in (("split", big), ("merge", replace(line, L0=np.concatenate(
-            [line.L0[:-1], [0.6 * line.l_nom]])))):
-        l_top = float(ln.L0[-1])
-        new, r2, v2 = getattr(ln, op)(l_top, r, v)
-        m0, m1 = masses(ln), masses(new)
-        assert m1.sum() == pytest.approx(m0.sum(), rel=1e-13)
-        p0 = (m0[:, None] * v).sum(axis=0)
-        p1 = (m1[:, None] * v2).sum(axis=0)
-        np.testing.assert_allclose(p1, p0, rtol=1e-12, atol=1e-12 * np.abs(p0).max())
-        np.testing.assert_array_equal(r2[-1], r[-1])
+    for rate in (0.0, 1.3, -0.7):  # the winch at rest (the share at v_N), paying out, in
+        for op, ln in (("split", big), ("merge", replace(line, L0=np.concatenate(
+                [line.L0[:-1], [0.6 * line.l_nom]])))):
+            l_top = float(ln.L0[-1])
+            new, r2, v2 = getattr(ln, op)(l_top, r, v, rate)
+            m0, m1 = masses(ln), masses(new)
+            assert m1.sum() == pytest.approx(m0.sum(), rel=1e-13)
+            p0, p1 = momentum(ln, r, v, rate), momentum(new, r2, v2, rate)
+            if rate == 0.0:
+                p0 = (m0[:, None] * v).sum(axis=0)
+                np.testing.assert_allclose(momentum(ln, r, v, 0.0), p0, rtol=0, atol=0)
+            np.testing.assert_allclose(p1, p0, rtol=1e-12, atol=1e-12 * np.abs(p0).max())
+            np.testing.assert_array_equal(r2[-1], r[-1])
+            np.testing.assert_array_equal(v2[-1], v[-1])
+
+
+def test_an_inserted_node_keeps_the_strain_and_its_rate():
+    """A node inserted while paying out: both new segments have the old top segment's strain
+    and strain rate (lumped/kernel.py's d(L/L0)/dt with the top's dL0/dt = dD/dt), so the
+    internal damping's tension has no jump at the new node."""
+    sim = _sim([Leg(kind="straight", duration=10.0, payout_rate=1.0)], "rk4")
+    line = sim.line
+    n = line.n
+    rng = np.random.default_rng(5)
+    r = np.cumsum(rng.normal(size=(n + 1, 3)) + [3.0, 0.0, 0.0], axis=0)
+    v = rng.normal(size=(n + 1, 3))
+    l_top = 2.1 * line.l_nom
+    big = replace(line, L0=np.concatenate([line.L0[:-1], [l_top]]))
+    rate = 1.3
+
+    def strain_and_rate(a, b, va, vb, l0, l0dot):
+        d = b - a
+        length = np.linalg.norm(d)
+        return length / l0 - 1.0, (d @ (vb - va) / length - length / l0 * l0dot) / l0
+
+    e0, de0 = strain_and_rate(r[n - 1], r[n], v[n - 1], v[n], l_top, rate)
+    new, r2, v2 = big.split(l_top, r, v, rate)
+    e1, de1 = strain_and_rate(r2[n - 1], r2[n], v2[n - 1], v2[n], line.l_nom, 0.0)
+    e2, de2 = strain_and_rate(r2[n], r2[n + 1], v2[n], v2[n + 1], l_top - line.l_nom, rate)
+    np.testing.assert_allclose([e1, e2], [e0, e0], rtol=1e-12)
+    np.testing.assert_allclose([de1, de2], [de0, de0], rtol=1e-9)
 
 
 @pytest.mark.parametrize("stepper", STEPPERS)
