@@ -42,19 +42,17 @@ strain AND its rate (interpolating toward v_N itself gave the lower one the stra
 them, ~950 N at 1 m/s in examples/payout-turn.toml, that yanked the new node along the line
 at every insertion), and since the lumped masses are linear in the segment lengths the mass
 and the momentum (the vehicle node's share at the drum's cable velocity) are conserved
-exactly; with the winch at rest that is v_N.  Then (:meth:`WinchRun.settle_inserted`) the
-node is moved across the chord to where the loads it now carries (its halves of the two
-segments' weight and drag, Eq. 13 and the drag laws, which the old top segment lumped on its
-ends) balance the tension's restoring force, one step of the string's transverse stiffness
-``T_a / l_a + T_b / l_b`` (N/m): left on the chord it starts that far from its balance and
-rings at its transverse period (about 1 s and a few cm in examples/payout-turn.toml), which
-the implicit stepper's error control then resolves with steps of tenths of a second after
-every insertion.  The move is across the chord, by a few thousandths of the segment length:
-mass and momentum stay as they are, the strains grow by the square of that fraction.  A
-removed node's momentum goes to node N-2 (its mass grows by half of what the removed node
-carried) and to the vehicle; the velocity of node N-2 is set so that the momentum of the line
-(vehicle node's share included, at the drum's cable velocity
-before and after) is unchanged.  (The kernels' momentum flux I_MDOT (v_N - v_{N-1}) takes new
+exactly; with the winch at rest that is v_N.  (The node starts on the chord, off the
+balance of the loads it now carries, its halves of the two segments' weight and drag, which
+the old top segment lumped on its ends: it rings at its segment's transverse period, about
+1 s and a few cm in examples/payout-turn.toml, and the implicit stepper's error control
+resolves that.  Moving it across the chord to that balance instead stretches both new
+segments by the square of the move: with its neighbours where they are, the node's own
+balance puts up to a third more tension in them than the line has (late in that turn), which
+the line then sheds.)  A removed node's momentum goes to node N-2 (its mass grows by half of
+what the removed node carried) and to the vehicle; the velocity of node N-2 is set so that
+the momentum of the line (vehicle node's share included, at the drum's cable velocity before
+and after) is unchanged.  (The kernels' momentum flux I_MDOT (v_N - v_{N-1}) takes new
 cable as leaving at v_N; on the drum's cable velocity it would differ by I_MDOT (dD/dt)
 (L / L0) t, m (dD/dt)^2 / 2 along the line: 0.18 N in examples/payout-turn.toml against
 ~700 N of top tension.)
@@ -586,13 +584,10 @@ class WinchRun:
         time t (s): (changed, r, v, ist) with the stepper's carried state resized."""
         d, rate = _deployed_rate(self.wch, float(t))
         changed = False
-        change_last = 0
         while True:
             top = self.line.top_of(d)
             n_old = self.line.n + 1
             change = self._change(d)
-            if change:
-                change_last = change
             if change > 0:
                 self.line, r, v = self.line.split(top, r, v, rate)
             elif change < 0:
@@ -609,39 +604,7 @@ class WinchRun:
                                   f"{self.n_stream} planned")
             r, v = np.ascontiguousarray(r), np.ascontiguousarray(v)
             self.repack(t)
-            if change_last > 0:
-                self.settle_inserted(r, v)
         return changed, r, v, ist
-
-    def settle_inserted(self, r: np.ndarray, v: np.ndarray) -> None:
-        """Move the node just inserted below the vehicle (N-1, on the old top segment's
-        chord) across that chord toward its balance (module docstring), in place: the
-        displacement a_perp M / (T_a / l_a + T_b / l_b) (m), with a_perp (m/s^2) the part of
-        its acceleration (lumped/kernel.py rhs, prm of the line as it now is) across the
-        chord, M (kg) its transverse mass with the added mass (packing N_IA), T (N) and l (m)
-        the tensions and lengths of the segments below and above it.  Left on the chord if a
-        segment is slack or the move would exceed a quarter of the shorter one (the balance
-        is then not near)."""
-        from . import kernel as K
-
-        n = self.line.n
-        j = n - 1
-        if j < 1:
-            return
-        acc = np.empty((n, 3))
-        ten = np.empty(n)
-        K.rhs(r, v, self.prm, acc, ten)
-        u = r[n] - r[j - 1]
-        u = u / np.linalg.norm(u)
-        a_perp = acc[j] - float(np.dot(acc[j], u)) * u
-        la = float(np.linalg.norm(r[j] - r[j - 1]))
-        lb = float(np.linalg.norm(r[n] - r[j]))
-        k = ten[j - 1] / la + ten[j] / lb
-        if not (ten[j - 1] > 0.0 and ten[j] > 0.0 and math.isfinite(k)):
-            return
-        d = a_perp / (self.prm[P.node(n, P.N_IA) + j] * k)
-        if np.all(np.isfinite(d)) and float(np.linalg.norm(d)) < 0.25 * min(la, lb):
-            r[j] += d
 
     def steps(self, t_origin: float, step: int, nsteps: int, dt: float) -> int:
         """nsteps cut where the top segment leaves its bounds (a node goes in or out there,
