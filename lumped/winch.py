@@ -42,20 +42,29 @@ strain AND its rate (interpolating toward v_N itself gave the lower one the stra
 them, ~950 N at 1 m/s in examples/payout-turn.toml, that yanked the new node along the line
 at every insertion), and since the lumped masses are linear in the segment lengths the mass
 and the momentum (the vehicle node's share at the drum's cable velocity) are conserved
-exactly; with the winch at rest that is v_N.  (The node starts on the chord, off the
-balance of the loads it now carries, its halves of the two segments' weight and drag, which
-the old top segment lumped on its ends: it rings at its segment's transverse period, about
-1 s and a few cm in examples/payout-turn.toml, and the implicit stepper's error control
-resolves that.  Moving it across the chord to that balance instead stretches both new
-segments by the square of the move: with its neighbours where they are, the node's own
-balance puts up to a third more tension in them than the line has (late in that turn), which
-the line then sheds.)  A removed node's momentum goes to node N-2 (its mass grows by half of
-what the removed node carried) and to the vehicle; the velocity of node N-2 is set so that
-the momentum of the line (vehicle node's share included, at the drum's cable velocity before
-and after) is unchanged.  (The kernels' momentum flux I_MDOT (v_N - v_{N-1}) takes new
-cable as leaving at v_N; on the drum's cable velocity it would differ by I_MDOT (dD/dt)
-(L / L0) t, m (dD/dt)^2 / 2 along the line: 0.18 N in examples/payout-turn.toml against
-~700 N of top tension.)
+exactly; with the winch at rest that is v_N.  A removed node's momentum goes to node N-2
+(its mass grows by half of what the removed node carried) and to the vehicle; the velocity of
+node N-2 is set so that the momentum of the line (vehicle node's share included, at the
+drum's cable velocity before and after) is unchanged.
+
+Then (:meth:`WinchRun.keep_accelerations`) the free nodes are moved, their velocities kept,
+until each has the acceleration it had before the change (a new node: its lower
+neighbour's), under the forces of the line as it now is: Newton on the right-hand side with
+its colored-difference Jacobian, to BALANCE_TOL of L_nom.  On the chord a new node is off the
+balance of the loads it now carries (its halves of the two segments' weight and drag, which
+the old top segment lumped on its ends; the strain is measured on the chord, so the refined
+line's balance also sits a fraction of a millimetre further up the whole line): it rang at its
+segments' transverse period, about 1 s and a few cm in examples/payout-turn.toml, and the
+implicit stepper's error control resolved that with steps of tenths of a second after every
+insertion (324 steps for that turn, 103 at fixed length).  Moving only the new node to its
+own balance stretched both new segments by the square of the move, up to a third more
+tension late in that turn.  Moving every node: the new node a few cm across the chord, the
+others by at most a fraction of a millimetre, no tension jumps, 188 steps.  The mass and the
+momentum are untouched (only positions move); the centre of mass moves by those amounts.
+If Newton does not converge in BALANCE_ITER iterations the nodes stay where the change put
+them.  (The kernels' momentum flux I_MDOT (v_N - v_{N-1}) takes new cable as leaving at v_N;
+on the drum's cable velocity it would differ by I_MDOT (dD/dt) (L / L0) t, m (dD/dt)^2 / 2
+along the line: 0.18 N in examples/payout-turn.toml against ~700 N of top tension.)
 
 Blocks end where the top length leaves ``[L_nom, 2 L_nom]`` (:func:`steps_in_range`, on the
 run's own time grid), and the node is inserted or removed between blocks: the kernels see a
@@ -110,6 +119,11 @@ DEFAULT_WINCH_ACCEL = 0.1
 #: the top segment's bounds are L_nom (1 - EDGE) and 2 L_nom (1 + EDGE): a haul-in that
 #: returns exactly to the starting length (L_nom up to round-off) keeps the starting nodes
 EDGE = 1e-9
+#: after nodes go in or out, Newton moves the free nodes until its correction is below this
+#: fraction of L_nom (10 um on examples/payout-turn.toml's 10 m segments), in at most
+#: BALANCE_ITER iterations (4 there)
+BALANCE_TOL = 1e-6
+BALANCE_ITER = 8
 
 
 @njit(inline="always")
@@ -583,28 +597,64 @@ class WinchRun:
         """Insert or remove nodes at the top until the top segment is within its bounds at
         time t (s): (changed, r, v, ist) with the stepper's carried state resized."""
         d, rate = _deployed_rate(self.wch, float(t))
-        changed = False
+        if self._change(d) == 0:
+            return False, r, v, ist
+        from .kernel import rhs
+
+        acc = np.empty_like(r)
+        rhs(r, v, self.prm, acc, np.empty(self.line.n))
+        target = acc[:-1]  # each free node's acceleration (m/s^2) before
         while True:
             top = self.line.top_of(d)
             n_old = self.line.n + 1
             change = self._change(d)
             if change > 0:
                 self.line, r, v = self.line.split(top, r, v, rate)
+                target = np.insert(target, n_old - 1, target[-1], axis=0)
             elif change < 0:
                 self.line, r, v = self.line.merge(top, r, v, rate)
+                target = np.delete(target, n_old - 2, axis=0)
             else:
                 break
             ist = stepper.resize_state(ist, n_old, change)
-            changed = True
-        if changed:
-            if self.line.n + 1 > self.n_stream:
-                from towline.errors import SolverError
+        if self.line.n + 1 > self.n_stream:
+            from towline.errors import SolverError
 
-                raise SolverError(f"the line grew to {self.line.n + 1} nodes, more than the "
-                                  f"{self.n_stream} planned")
-            r, v = np.ascontiguousarray(r), np.ascontiguousarray(v)
-            self.repack(t)
-        return changed, r, v, ist
+            raise SolverError(f"the line grew to {self.line.n + 1} nodes, more than the "
+                              f"{self.n_stream} planned")
+        r, v = np.ascontiguousarray(r), np.ascontiguousarray(v)
+        self.repack(t)
+        self.keep_accelerations(r, v, np.ascontiguousarray(target))
+        return True, r, v, ist
+
+    def keep_accelerations(self, r: np.ndarray, v: np.ndarray, target: np.ndarray) -> bool:
+        """Move the free nodes (r, in place; the velocities v stay) so that each has the
+        acceleration target (n, 3; m/s^2) under the line's prm as it now is: Newton on
+        rhs(r) = target with the colored-difference Jacobian d acc / d r (lumped/implicit.py
+        fd_jacobians, block Thomas), until the last correction is below BALANCE_TOL of L_nom
+        (module docstring).  Returns False, r as it was, if that fails in BALANCE_ITER."""
+        from .implicit import block_factor, block_solve, fd_jacobians
+        from .kernel import rhs
+
+        n = self.line.n
+        acc = np.empty_like(r)
+        ten = np.empty(n)
+        lo, di, up, sinv, cp = (np.zeros((n, 3, 3)) for _ in range(5))
+        dx = np.empty((n, 3))
+        r0 = r.copy()
+        for _ in range(BALANCE_ITER):
+            rhs(r, v, self.prm, acc, ten)
+            fd_jacobians(r, v, self.prm, acc, lo, di, up, lo, di, up, False)
+            if not block_factor(lo, di, up, sinv, cp):
+                break
+            block_solve(lo, sinv, cp, np.ascontiguousarray(target - acc[:n]), dx)
+            if not np.all(np.isfinite(dx)):
+                break
+            r[:n] += dx
+            if float(np.max(np.abs(dx))) < BALANCE_TOL * self.line.l_nom:
+                return True
+        r[:] = r0
+        return False
 
     def steps(self, t_origin: float, step: int, nsteps: int, dt: float) -> int:
         """nsteps cut where the top segment leaves its bounds (a node goes in or out there,
