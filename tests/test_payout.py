@@ -444,3 +444,38 @@ class replace_advance:
 
     def __getattr__(self, name):
         return getattr(self._s, name)
+
+
+@pytest.mark.parametrize("stepper", STEPPERS)
+def test_a_node_put_in_leaves_every_acceleration_as_it_was(stepper):
+    """Stopped exactly where a node goes in (paying out on a straight tow): after the
+    insertion every free node has the acceleration it had before (the new node its lower
+    neighbour's), the velocities are as Line.split left them, and the tension has no jump at
+    the new node: its two segments' tensions rise from the one below's, the top one at most
+    2 % above the old top segment's (the refined line's chords follow the curved cable more
+    closely, so its strain is a little higher: 1.0 % on this 37.5 m top segment)."""
+    from towline.lumped.kernel import rhs
+
+    legs = [Leg(kind="straight", duration=40.0, payout_rate=1.0)]
+    probe = _sim(legs, stepper)
+    k = probe.winch.steps(probe.t_origin, 0, 10 ** 9, probe.dt)
+    sim = _sim(legs, stepper, max_time=k * probe.dt)
+    sim.run()
+    wr = sim.winch
+    t = sim.t_origin + sim.step * sim.dt
+    assert sim.step == k and wr.needs_resize(t)
+    n = sim.line.n
+    acc0, ten0 = np.empty_like(sim.r), np.empty(n)
+    rhs(sim.r, sim.v, sim.prm, acc0, ten0)
+    _, _, v_split = sim.line.split(sim.line.top_of(float(wr.deployed(t)[0])), sim.r, sim.v,
+                                   1.0)
+    changed, r, v, _ = wr.resize(t, sim.r.copy(), sim.v.copy(), sim.ist, sim.stepper)
+    assert changed and r.shape[0] == n + 2
+    acc1, ten1 = np.empty_like(r), np.empty(n + 1)
+    rhs(r, v, wr.prm, acc1, ten1)
+    want = np.concatenate([acc0[:n], acc0[n - 1:n]])
+    np.testing.assert_allclose(acc1[:n + 1], want, rtol=0, atol=1e-6)
+    np.testing.assert_array_equal(v, v_split)
+    np.testing.assert_array_equal(r[-1], sim.r[-1])
+    assert ten0[n - 2] < ten1[n - 1] < ten1[n] < ten0[n - 1] * 1.02
+    assert np.max(np.abs(r[:n] - sim.r[:n])) < 0.01 * wr.line.l_nom  # small moves
