@@ -53,14 +53,12 @@ neighbour's), under the forces of the line as it now is: Newton on the right-han
 its colored-difference Jacobian, to BALANCE_TOL of L_nom.  On the chord a new node is off the
 balance of the loads it now carries (its halves of the two segments' weight and drag, which
 the old top segment lumped on its ends; the strain is measured on the chord, so the refined
-line's balance also sits a fraction of a millimetre further up the whole line): it rang at its
-segments' transverse period, about 1 s and a few cm in examples/payout-turn.toml, and the
-implicit stepper's error control resolved that with steps of tenths of a second after every
-insertion (324 steps for that turn, 103 at fixed length).  Moving only the new node to its
-own balance stretched both new segments by the square of the move, up to a third more
-tension late in that turn.  Moving every node: the new node a few cm across the chord, the
-others by at most a fraction of a millimetre, no tension jumps, 188 steps.  The mass and the
-momentum are untouched (only positions move); the centre of mass moves by those amounts.
+line's balance also sits a little further up the whole line): it rang at its segments'
+transverse period, about 1 s and a few cm in examples/payout-turn.toml, and the implicit
+stepper's error control resolved that with steps of tenths of a second after every
+insertion.  Moving only the new node to its own balance stretches both new segments by the
+square of the move (the line then sheds the extra tension); moving every node keeps the
+tensions continuous.  The mass and the momentum are untouched (only positions move).
 If Newton does not converge in BALANCE_ITER iterations the nodes stay where the change put
 them.  (The kernels' momentum flux I_MDOT (v_N - v_{N-1}) takes new cable as leaving at v_N;
 on the drum's cable velocity it would differ by I_MDOT (dD/dt) (L / L0) t, m (dD/dt)^2 / 2
@@ -121,7 +119,7 @@ DEFAULT_WINCH_ACCEL = 0.1
 EDGE = 1e-9
 #: after nodes go in or out, Newton moves the free nodes until its correction is below this
 #: fraction of L_nom (10 um on examples/payout-turn.toml's 10 m segments), in at most
-#: BALANCE_ITER iterations (4 there)
+#: BALANCE_ITER iterations
 BALANCE_TOL = 1e-6
 BALANCE_ITER = 8
 

@@ -35,9 +35,8 @@ class TRBDF2:
         """The carried state for a line of n_nodes nodes that gains (change +1: a node
         inserted below the vehicle, lumped/winch.py) or loses (-1: node N-1 removed) one: the
         last derivative of an inserted node is its lower neighbour's, and the next step
-        starts from a quarter of the last (the new node rings at its segment's transverse
-        period, which the error control then resolves: from the full step Newton failed 25
-        times in examples/payout-turn.toml's 240 s turn, 12 times so)."""
+        starts from a quarter of the last (fewer Newton failures after the change in
+        examples/payout-turn.toml's turn than from the full step)."""
         if state is None or state.shape[0] < I.N_IST + 3 * n_nodes:
             return state
         acc = state[I.N_IST:I.N_IST + 3 * (n_nodes - 1)].reshape(-1, 3)
