@@ -572,9 +572,10 @@ class WinchRun:
         return deployed_py(self.wch, t)
 
     def sync(self, t: float) -> None:
-        """prm and the line's top segment at time t (s), after a block."""
+        """prm and the line's top segment at time t (s), after a block (the winch array's
+        D_fix is the line's: the segments below the top stay as they were packed)."""
         apply_at(self.prm, self.wch, t)
-        self.line.L0[-1] = self.line.top_of(float(self.deployed(t)[0]))
+        self.line.L0[-1] = _deployed1(self.wch, float(t)) - self.wch[W_DFIX]
 
     def _change(self, d: float) -> int:
         """+1 if the top segment at the deployed length d (m) is past its upper bound (a node
@@ -589,7 +590,7 @@ class WinchRun:
     def needs_resize(self, t: float) -> bool:
         """True if resize() at time t (s) would insert or remove a node (lumped/simulate.py
         ends a batch of blocks there: the kernels' buffers have the node count of a batch)."""
-        return self._change(float(self.deployed(t)[0])) != 0
+        return self._change(_deployed1(self.wch, float(t))) != 0
 
     def resize(self, t: float, r, v, ist, stepper):
         """Insert or remove nodes at the top until the top segment is within its bounds at
