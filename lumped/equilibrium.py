@@ -58,7 +58,11 @@ from .model import LumpedOptions, discretize
 
 
 # ----------------------------------------------------------------------------- kernels
-@njit
+# The helpers of newton_equilibrium and rotating_jacobian are inlined (numba inline="always",
+# called from one or two places): each as a dispatcher of its own was compiled apart and,
+# with its callees linked in, optimized by LLVM once more, ~0.1-0.9 CPU s each of a first
+# run (benchmarks/bench_compile.py).  The floating-point operations are the same.
+@njit(inline="always")
 def set_rigid(r, v, omega, cz, u):
     """Velocities (m/s) of points r moving rigidly with the vehicle (heading-0 vehicle frame):
     rotation Omega J about (0, *, cz) in a turn, translation (u, 0, 0) if omega == 0."""
@@ -73,7 +77,7 @@ def set_rigid(r, v, omega, cz, u):
             v[i, 2] = 0.0
 
 
-@njit
+@njit(inline="always")
 def eq_residual(r, v, prm, omega, cz, u, acc, ten, g):
     """g_i = acc_i(r, v(r)) + Omega^2 (r_i - c)_h (m/s^2), i = 0..N-1; returns max strain."""
     set_rigid(r, v, omega, cz, u)
@@ -90,7 +94,7 @@ def eq_residual(r, v, prm, omega, cz, u, acc, ten, g):
     return emax
 
 
-@njit
+@njit(inline="always")
 def eq_jacobian(r, v, prm, psoft, omega, acc0, lo, di, up):
     """Blocks dg_i/dr_j (1/s^2) of the steady-state residual: the rigid-motion rhs Jacobian
     (implicit.acc_jacobians: analytic axial law, colored differences for the rest) plus the
@@ -102,7 +106,7 @@ def eq_jacobian(r, v, prm, psoft, omega, acc0, lo, di, up):
         di[i, 2, 2] += w2
 
 
-@njit
+@njit(inline="always")
 def _norm(g):
     s = 0.0
     for i in range(g.shape[0]):
@@ -111,7 +115,7 @@ def _norm(g):
     return math.sqrt(s)
 
 
-@njit
+@njit(inline="always")
 def _maxabs(g):
     m = 0.0
     for i in range(g.shape[0]):

@@ -245,7 +245,7 @@ def mass_blocks(r, prm, mb):
             mb[i, a, a] += m
 
 
-@njit
+@njit(inline="always")
 def soft_params(prm):
     """The parameter vector without the axial law (EA = c_int = 0 on every segment): every
     load but tension."""
@@ -334,9 +334,9 @@ def soft_jacobians(r, v, prm, psoft, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, w
     soft loads, not with EA (a plain difference of the full rhs has errors ~1e-7 of EA/L0,
     which the condition number ~ (EA/T) N^2 of a stiff cable amplifies beyond use).  Then
     A = M^-1 (dQ + dF_tension).  acc0: rhs(r, v, prm) evaluated.  This function writes the
-    soft blocks in FORCE units (dQ for A_r; M d acc_soft / d v for A_v); ``assemble`` adds the
-    analytic tension blocks at the current state and applies M^-1 (cheap, O(N), so a stepper
-    refreshes it every step and keeps the soft part, which changes slowly).
+    soft blocks in FORCE units (dQ for A_r; M d acc_soft / d v for A_v); ``assemble_ws`` adds
+    the analytic tension blocks at the current state and applies M^-1 (cheap, O(N), so a
+    stepper refreshes it every step and keeps the soft part, which changes slowly).
 
     rigid: velocities follow the positions rigidly (v_i = Omega J x (r_i - c), so d v_i / d r_i
     = Omega [J x]): A_r is then the total derivative used by the steady state and the
@@ -433,20 +433,11 @@ def soft_jacobians(r, v, prm, psoft, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, w
 
 
 @njit
-def assemble(r, v, prm, s_lo_r, s_di_r, s_up_r, s_lo_v, s_di_v, s_up_v, lo_r, di_r, up_r,
-             lo_v, di_v, up_v, with_v, rigid, omega):
-    """A_r (and A_v) = M(r)^-1 (soft force blocks + analytic tension blocks at (r, v))."""
-    n = r.shape[0] - 1
-    ws = np.empty((4, n, 3, 3))
-    assemble_ws(r, v, prm, s_lo_r, s_di_r, s_up_r, s_lo_v, s_di_v, s_up_v, lo_r, di_r, up_r,
-                lo_v, di_v, up_v, with_v, rigid, omega, ws)
-
-
-@njit
 def assemble_ws(r, v, prm, s_lo_r, s_di_r, s_up_r, s_lo_v, s_di_v, s_up_v, lo_r, di_r, up_r,
                 lo_v, di_v, up_v, with_v, rigid, omega, ws):
-    """assemble with a caller's workspace ws (4, n, 3, 3): no allocation (the stepper calls it
-    at the predictor of every implicit stage)."""
+    """A_r (and A_v) = M(r)^-1 (soft force blocks + analytic tension blocks at (r, v)), with
+    a caller's workspace ws (4, n, 3, 3): no allocation (the stepper calls it at the
+    predictor of every implicit stage)."""
     n = r.shape[0] - 1
     m0 = ws[0]
     minv = ws[1]
@@ -522,10 +513,13 @@ def assemble_ws(r, v, prm, s_lo_r, s_di_r, s_up_r, s_lo_v, s_di_v, s_up_v, lo_r,
                     mat[i, a, b] = tmp[a, b]
 
 
-@njit
+# inline: a thin wrapper (two allocations, two calls) of the steady state and the stability
+# line; as a dispatcher of its own it was compiled, and its callees' code linked in and
+# optimized by LLVM, once more (~0.9 CPU s of a first run: benchmarks/bench_compile.py)
+@njit(inline="always")
 def acc_jacobians(r, v, prm, psoft, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, with_v,
                   rigid, omega):
-    """soft_jacobians + assemble: the full A_r (and A_v) at (r, v) (see soft_jacobians)."""
+    """soft_jacobians + assemble_ws: the full A_r (and A_v) at (r, v) (see soft_jacobians)."""
     n = r.shape[0] - 1
     s_lo_r = np.zeros((n, 3, 3))
     s_di_r = np.zeros((n, 3, 3))
@@ -535,8 +529,9 @@ def acc_jacobians(r, v, prm, psoft, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, wi
     s_up_v = np.zeros((n, 3, 3))
     soft_jacobians(r, v, prm, psoft, acc0, s_lo_r, s_di_r, s_up_r, s_lo_v, s_di_v, s_up_v,
                    with_v, rigid, omega)
-    assemble(r, v, prm, s_lo_r, s_di_r, s_up_r, s_lo_v, s_di_v, s_up_v, lo_r, di_r, up_r,
-             lo_v, di_v, up_v, with_v, rigid, omega)
+    ws = np.empty((4, n, 3, 3))
+    assemble_ws(r, v, prm, s_lo_r, s_di_r, s_up_r, s_lo_v, s_di_v, s_up_v, lo_r, di_r, up_r,
+                lo_v, di_v, up_v, with_v, rigid, omega, ws)
 
 
 # ----------------------------------------------------------------------------- TR-BDF2

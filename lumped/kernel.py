@@ -292,7 +292,7 @@ def _rhs(r, v, prm, acc, tension, general, profile=None):
     return eps_max
 
 
-@njit
+@njit(inline="always")  # a one-line wrapper: no dispatcher (and LLVM pass) of its own
 def rhs(r, v, prm, acc, tension):
     """Accelerations of the free nodes 0..N-1 (m/s^2) into acc (n, 3); segment tensions (N)
     into tension (N,).  r, v: (N+1, 3) node positions (m) and velocities (m/s), node N on the
@@ -300,8 +300,9 @@ def rhs(r, v, prm, acc, tension):
 
     The general laws for every line (the implicit stepper and the steady state call this from
     compiled code, where a choice on prm's value would compile both specializations; their
-    cost is in the Jacobians and the linear algebra, not here).  RK4 and tensions() choose
-    the constant-coefficient specialization in Python (law_arg).  The current: prm's
+    cost is in the Jacobians and the linear algebra, not here).  RK4 chooses the
+    constant-coefficient specialization in Python (law_arg); tensions() uses this one (the
+    tensions do not depend on the laws).  The current: prm's
     profile if it has one (a run-time test on I_NCUR; uniform: the header's, as before)."""
     return _rhs(r, v, prm, acc, tension, prm, prm)
 
@@ -1107,16 +1108,14 @@ def _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, ta
     return code, done, nsamp
 
 
-@njit
-def _tensions(r, v, prm, out, general, profile):
-    acc = np.empty_like(r)
-    return _rhs(r, v, prm, acc, out, general, profile)
-
-
 def tensions(r, v, prm, out):
-    """Segment tensions (N) of a state into out (N,); returns the largest strain.  (The law
-    specialization is chosen here, in Python: a run compiles only the one it uses.)"""
-    return _tensions(r, v, prm, out, law_arg(prm), profile_arg(prm))
+    """Segment tensions (N) of a state into out (N,); returns the largest strain.  Through
+    the general-law specialization of _rhs that rhs (the steady state, the stability line,
+    the implicit stepper) compiles anyway: the tensions and the strain do not depend on the
+    drag laws or the current (_seg_geom, _top_tension), so they are the same numbers as the
+    constant-coefficient specialization gives, without compiling it a second time."""
+    acc = np.empty_like(r)
+    return _rhs(r, v, prm, acc, out, prm, prm)
 
 
 @njit
