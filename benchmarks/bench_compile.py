@@ -12,6 +12,10 @@ the wall time of the same work drifts by 2-3x with the load.
     python benchmarks/bench_compile.py steady [--top 25]
     python benchmarks/bench_compile.py simulate [--top 25]
     python benchmarks/bench_compile.py            # both
+    python benchmarks/bench_compile.py --group stability   # a second process's kernels alone
+
+(``--group``: the kernels of one of towline/precompile.py's groups, compiled with their
+explicit signatures as the second process compiles them, instead of a command.)
 """
 
 from __future__ import annotations
@@ -64,7 +68,12 @@ ev.register("numba:compile", Compile())
 ev.register("numba:llvm_lock", Llvm())
 from towline.cli import main
 try:
-    rc = main(json.loads(sys.argv[1]))
+    argv = json.loads(sys.argv[1])
+    if argv[0] == "--group":
+        from towline.precompile import compile_groups
+        rc = compile_groups(argv[1:]) or 0
+    else:
+        rc = main(argv)
 except SystemExit as e:
     rc = e.code
 print(json.dumps({"rc": rc, "rows": [[k, own[k], llvm[k], count[k]] for k in own]}))
@@ -76,16 +85,21 @@ def main() -> int:
     ap.add_argument("command", nargs="?", choices=("steady", "simulate"),
                     help="the command (default: both, one after the other)")
     ap.add_argument("--top", type=int, default=25, help="rows to print (default 25)")
+    ap.add_argument("--group", choices=("stability", "implicit", "logs"),
+                    help="compile one second-process group of towline/precompile.py instead")
     a = ap.parse_args()
+    if a.group:
+        report(a.group, a.top, group=True)
+        return 0
     for command in ([a.command] if a.command else ["steady", "simulate"]):
         report(command, a.top)
     return 0
 
 
-def report(command: str, top: int) -> None:
+def report(command: str, top: int, group: bool = False) -> None:
     work = tempfile.mkdtemp(prefix="towline-bench-compile-")
     cache = os.path.join(work, "cache")
-    argv = ["steady"] if command == "steady" else \
+    argv = ["--group", command] if group else ["steady"] if command == "steady" else \
         ["simulate", "--out", os.path.join(work, "run"), "--no-progress"]
     env = dict(os.environ, NUMBA_CACHE_DIR=cache, TOWLINE_PRECOMPILE="0")
     try:
@@ -98,7 +112,8 @@ def report(command: str, top: int) -> None:
     d = json.loads(p.stdout.strip().splitlines()[-1])
     rows = sorted(d["rows"], key=lambda r: -r[1])
     total = sum(r[1] for r in rows)
-    print(f"towline {command}, empty cache, one process: {len(rows)} dispatchers, "
+    what = f"the {command} group" if group else f"towline {command}"
+    print(f"{what}, empty cache, one process: {len(rows)} dispatchers, "
           f"{sum(r[3] for r in rows)} specializations, {total:.1f} CPU s compiling")
     print(f"  {'own CPU s':>9s}  {'LLVM':>5s}  {'x':>3s}  dispatcher")
     for name, sec, lt, n in rows[:top]:
