@@ -45,7 +45,9 @@ from .rerun_sink import (
     cable_send,
     color_table,
     log_static,
+    log_text,
     plot_sends,
+    run_status_text,
     trail_sends,
 )
 
@@ -188,12 +190,12 @@ class LiveSink:
 
     # -- SampleSink ------------------------------------------------------------------------
     def open(self, meta: RunMeta) -> None:
-        import rerun as rr
+        from ._rrd_native import Stream
 
         with defer_sigint():
             self.meta = meta
-            rec = rr.RecordingStream(self.application_id, recording_id=self.recording_id)
-            rec.connect_grpc(self.url, default_blueprint=blueprint())
+            rec = Stream.recording(self.application_id, self.recording_id)
+            rec.connect_grpc(self.url, default_blueprint=blueprint(self.application_id))
             self._rec = rec
             log_static(rec, meta)
             self._worker = Worker(self.check_interval_s, self._frame, self._check,
@@ -219,11 +221,7 @@ class LiveSink:
             try:
                 self._frame(final=True)
                 if self.gone is None:
-                    import rerun as rr
-
-                    rec.log("run_status", rr.TextDocument(
-                        f"run ended: {status.reason}\n{status.message}\n"
-                        f"t_end = {status.t_end:g} s, {status.n_samples} samples"), static=True)
+                    log_text(rec, "run_status", run_status_text(status))
                     rec.flush(timeout_sec=5.0)
             except Exception as e:  # noqa: BLE001 - Rerun raises plain errors
                 self._went_away(f"{type(e).__name__}: {e}")

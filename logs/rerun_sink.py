@@ -41,10 +41,12 @@ The vehicle-frame view is a Spatial3DView whose origin is ``world/vehicle_frame`
 every entity of a view relative to its origin's frame through the transform tree, so the world
 cable is drawn once and seen from the vehicle without a second copy of its geometry.
 
-Arrow arrays are built here from numpy (zero-copy where the layout allows) and handed to
-``rr.send_columns`` whole: Rerun's own numpy path converts strips one at a time in Python.
+Arrow arrays are built here from numpy (zero-copy where the layout allows) and sent as whole
+columns: Rerun's own numpy path converts strips one at a time in Python.  Everything goes through
+logs/_rrd_native.py, Rerun's native module without its Python SDK (whose import alone costs more
+CPU than the rest of the .rrd): the same calls, descriptors and arrays as the SDK's archetypes.
 The cable's strips and colours come from one compiled pass (``nogil``: on a writer thread it
-overlaps the simulator).  ``send_columns`` holds the GIL while Rerun builds the chunk (~40-60 us
+overlaps the simulator).  ``send_arrow_chunk`` holds the GIL while Rerun builds the chunk (~40-60 us
 a call, 7 calls per buffered send) and releases it to hand the chunk over; ``flush`` releases
 it while it waits.  Rerun's batcher passes such chunks through unchanged; its file writer
 thread encodes (Arrow IPC, LZ4: not configurable for file sinks) and writes them.
@@ -64,6 +66,7 @@ from towline.lumped.series import INPUTS, inputs
 from towline.lumped.stream import RunMeta, RunStatus, SampleBlock
 from towline.jit import njit
 
+from . import _rrd_native as N
 from . import schemas as S
 from ._decimate import check_interval, slot_starts
 from ._safe import WriterQueue, defer_sigint
@@ -126,6 +129,19 @@ def history_sources() -> dict[str, tuple[str, str, int]]:
     return {k: src[k] for k in INPUTS}
 
 
+@functools.cache
+def _descriptors() -> dict:
+    """The component descriptors of the columns sent (built once, at first use)."""
+    d = N.descriptor
+    return {"positions": d("Points3D", "positions", "Position3D"),
+            "translation": d("Transform3D", "translation", "Translation3D"),
+            "quaternion": d("Transform3D", "quaternion", "RotationQuat"),
+            "scalars": d("Scalars", "scalars", "Scalar"),
+            "strips": d("LineStrips3D", "strips", "LineStrip3D"),
+            "colors": d("LineStrips3D", "colors", "Color"),
+            "history": N.B.ComponentDescriptor(HISTORY_COMPONENT)}
+
+
 TRAILS = {"world/body/trail": (255, 170, 0), "world/vehicle/trail": (120, 200, 255)}
 
 _EPS_T = 1e-9  # s, slack on the simulation-time intervals (output times carry rounding)
@@ -169,7 +185,7 @@ def vehicle_quaternion(h: np.ndarray) -> np.ndarray:
 # ------------------------------------------------------------------ Arrow arrays, built whole
 
 class _Col:
-    """One component column, ready for ``rr.send_columns`` (the ComponentColumn interface: a
+    """One component column, ready for ``send_columns`` (the SDK's ComponentColumn interface: a
     descriptor and a list array with one entry per row)."""
 
     __slots__ = ("_descr", "_array")
@@ -255,7 +271,6 @@ def _cable_arrays(r: np.ndarray, tension: np.ndarray, lut: np.ndarray, scale_n: 
     """(k, n, 3) node positions and (k, n-1) tensions -> (the k*(n-1) two-point strips as a
     ready Arrow LineStrip3D array, their packed colours as an Arrow uint32 array)."""
     import pyarrow as pa
-    import rerun as rr
 
     k, n, _ = r.shape
     m = k * (n - 1)
@@ -264,9 +279,8 @@ def _cable_arrays(r: np.ndarray, tension: np.ndarray, lut: np.ndarray, scale_n: 
     _cable_kernel(np.ascontiguousarray(r, dtype=np.float64),
                   np.ascontiguousarray(tension, dtype=np.float64),
                   _LUT_STEPS / scale_n, lut, pts, colors)
-    dtype = rr.components.LineStrip3DBatch._ARROW_DATATYPE
-    inner = _vec(pts.reshape(-1, 3), dtype.value_type)
-    return (pa.ListArray.from_arrays(_offsets(m, 2), inner, type=dtype),
+    inner = _vec(pts.reshape(-1, 3), N.VEC3)
+    return (pa.ListArray.from_arrays(_offsets(m, 2), inner, type=N.LINE_STRIP3D),
             _values(colors.reshape(-1)))
 
 
@@ -274,12 +288,10 @@ def _strips(pts: np.ndarray, lengths: np.ndarray):
     """Strips of different lengths, their points concatenated ((sum lengths, 3) m), as a
     ready Arrow LineStrip3D array (Rerun converts a list of arrays one strip at a time)."""
     import pyarrow as pa
-    import rerun as rr
 
-    dtype = rr.components.LineStrip3DBatch._ARROW_DATATYPE
     offsets = np.zeros(len(lengths) + 1, dtype=np.int32)
     np.cumsum(lengths, out=offsets[1:])
-    return pa.ListArray.from_arrays(pa.array(offsets), _vec(pts, dtype.value_type), type=dtype)
+    return pa.ListArray.from_arrays(pa.array(offsets), _vec(pts, N.VEC3), type=N.LINE_STRIP3D)
 
 
 def color_table(scale_n: float) -> np.ndarray:
@@ -295,43 +307,34 @@ def body_and_frame_sends(block: SampleBlock, t, *, history: bool = False) -> lis
     transform at every sample of ``block`` (``t``: its sim_time column); with ``history``,
     the body rows carry the ``towline:history`` component too (the .rrd file, not the live
     view)."""
-    import rerun as rr
-
     k = len(block)
-    pos3 = rr.components.Position3DBatch._ARROW_DATATYPE
-    body = [_Col(rr.Points3D.descriptor_positions(), _rows(_vec(block.r[:, 0], pos3), k, 1))]
+    d = _descriptors()
+    body = [_Col(d["positions"], _rows(_vec(block.r[:, 0], N.VEC3), k, 1))]
     if history:
         body.append(history_column(block))
+    quats = vehicle_quaternion(block.vehicle_heading)
     return [
         (HISTORY_ENTITY, t, body),
-        (VEHICLE_FRAME, t, [
-            _Col(rr.Transform3D.descriptor_translation(), _rows(_vec(
-                block.vehicle_pos, rr.components.Translation3DBatch._ARROW_DATATYPE), k, 1)),
-            _Col(rr.Transform3D.descriptor_quaternion(), _rows(_vec(
-                vehicle_quaternion(block.vehicle_heading),
-                rr.components.RotationQuatBatch._ARROW_DATATYPE), k, 1))]),
+        (VEHICLE_FRAME, t, [_Col(d["translation"], _rows(_vec(block.vehicle_pos, N.VEC3), k, 1)),
+                            _Col(d["quaternion"], _rows(_vec(quats, N.QUAT), k, 1))]),
     ]
 
 
 def history_column(block: SampleBlock) -> _Col:
     """The ``towline:history`` component of ``block``'s world/body rows (HISTORY, float64)."""
-    import rerun as rr
-
     x = inputs(block)
     k = len(block)
     vals = np.empty((k, len(HISTORY)))
     for j, key in enumerate(HISTORY):
         vals[:, j] = x[key]
-    return _Col(rr.ComponentDescriptor(HISTORY_COMPONENT),
+    return _Col(_descriptors()["history"],
                 _rows(_values(vals.reshape(-1)), k, len(HISTORY)))
 
 
 def plot_sends(block: SampleBlock, t) -> list:
     """The plots' rows (PLOTS) at every sample of ``block`` (only its scalars are read)."""
-    import rerun as rr
-
     k = len(block)
-    sc = rr.Scalars.descriptor_scalars()
+    sc = _descriptors()["scalars"]
     sends = []
     for ent, series in PLOTS.items():
         vals = np.empty((k, len(series)))
@@ -343,11 +346,9 @@ def plot_sends(block: SampleBlock, t) -> list:
 
 def trail_sends(trail) -> list:
     """The body's and the vehicle's path strips of ``_History.trails``' result."""
-    import rerun as rr
-
     tt, body, veh, lengths = trail
     t = _time(tt)
-    d = rr.LineStrips3D.descriptor_strips()
+    d = _descriptors()["strips"]
     k = len(tt)
     return [("world/body/trail", t, [_Col(d, _rows(_strips(body, lengths), k, 1))]),
             ("world/vehicle/trail", t, [_Col(d, _rows(_strips(veh, lengths), k, 1))])]
@@ -356,13 +357,11 @@ def trail_sends(trail) -> list:
 def cable_send(r: np.ndarray, ten: np.ndarray, t, lut: np.ndarray, scale_n: float):
     """The cable strips and colours of k samples (r (k, n, 3) m, ten (k, n-1) N; ``t`` their
     sim_time column; lut = color_table(scale_n))."""
-    import rerun as rr
-
     k, ns = ten.shape
     strips, colors = _cable_arrays(r, ten, lut, scale_n)
-    return ("world/cable", t, [
-        _Col(rr.LineStrips3D.descriptor_strips(), _rows(strips, k, ns)),
-        _Col(rr.LineStrips3D.descriptor_colors(), _rows(colors, k, ns))])
+    d = _descriptors()
+    return ("world/cable", t, [_Col(d["strips"], _rows(strips, k, ns)),
+                               _Col(d["colors"], _rows(colors, k, ns))])
 
 
 class _History:
@@ -405,54 +404,76 @@ class _History:
         self.n += k
 
 
-def blueprint():
-    import rerun.blueprint as rrb
-
-    plots = rrb.Vertical(
-        rrb.TimeSeriesView(origin="plots/body", name="Body: radius, depth (m), lag (deg)"),
-        rrb.TimeSeriesView(origin="plots/tension", name="Top and body tension (N)"),
-        rrb.TimeSeriesView(origin="plots/convergence", name="Convergence"),
-        rrb.TimeSeriesView(origin="plots/vehicle", name="Vehicle x, y, z (m), heading (deg)"),
-    )
-    views = rrb.Vertical(
-        rrb.Spatial3DView(origin="world", name="Cable, body and vehicle (inertial frame)"),
+#: the recording's default layout (logs/_rrd_native.py blueprint_storage): the inertial and the
+#: vehicle-frame 3D views on the left, the plots on the right
+LAYOUT = ("container", "horizontal", [
+    ("container", "vertical", [
+        ("view", "3D", "world", "Cable, body and vehicle (inertial frame)", None),
         # the origin's frame is the view's reference frame: the world cable, body and vehicle
         # are shown relative to the vehicle through the logged transform
-        rrb.Spatial3DView(origin=VEHICLE_FRAME,
-                          contents=["+ /world/cable", "+ /world/body", f"+ /{VEHICLE_FRAME}/**"],
-                          name="Cable in the vehicle frame, steady solution overlaid"),
-    )
-    return rrb.Blueprint(rrb.Horizontal(views, plots, column_shares=[3, 2]),
-                         collapse_panels=False)
+        ("view", "3D", VEHICLE_FRAME, "Cable in the vehicle frame, steady solution overlaid",
+         ["+ /world/cable", "+ /world/body", f"+ /{VEHICLE_FRAME}/**"]),
+    ], None),
+    ("container", "vertical", [
+        ("view", "TimeSeries", "plots/body", "Body: radius, depth (m), lag (deg)", None),
+        ("view", "TimeSeries", "plots/tension", "Top and body tension (N)", None),
+        ("view", "TimeSeries", "plots/convergence", "Convergence", None),
+        ("view", "TimeSeries", "plots/vehicle", "Vehicle x, y, z (m), heading (deg)", None),
+    ], None),
+], [3.0, 2.0])
+
+
+def blueprint(application_id: str = "towline"):
+    """The default blueprint (LAYOUT, panels expanded), for Stream.save / connect_grpc."""
+    return N.blueprint_storage(application_id, LAYOUT)
+
+
+def log_text(rec, entity: str, text: str) -> None:
+    """A static TextDocument at ``entity``."""
+    rec.log(entity, {N.descriptor("TextDocument", "text", "Text"): N.texts([text])},
+            static=True)
+
+
+def run_status_text(status: RunStatus) -> str:
+    """The ``run_status`` document: how the run ended."""
+    return (f"run ended: {status.reason}\n{status.message}\n"
+            f"t_end = {status.t_end:g} s, {status.n_samples} samples")
 
 
 def log_static(rec, meta: RunMeta) -> None:
     """What a recording holds before the first sample (name, axes, the vehicle frame's static
     children, the steady overlay, colours and legends, run information), on the stream
-    ``rec``; the .rrd file and the live view share it."""
-    import rerun as rr
+    ``rec`` (logs/_rrd_native.py Stream); the .rrd file and the live view share it."""
+    import pyarrow as pa
 
+    d = N.descriptor
     rec.send_recording_name(meta.scenario_name or "towline run")
-    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Y_UP, static=True)
+    rec.log("world", {d("ViewCoordinates", "xyz", "ViewCoordinates"):
+                      pa.array([N.RIGHT_HAND_Y_UP], N.VIEW_COORDINATES)}, static=True)
     # the vehicle rides on the vehicle frame's transform: a static point at its origin
-    rec.log(VEHICLE_FRAME, rr.TransformAxes3D(20.0), static=True)
-    rec.log(f"{VEHICLE_FRAME}/vehicle", rr.Points3D([[0.0, 0.0, 0.0]],
-                                                    colors=[[120, 200, 255]],
-                                                    labels=["vehicle"]), static=True)
+    rec.log(VEHICLE_FRAME, {d("TransformAxes3D", "axis_length", "AxisLength"):
+                            pa.array([20.0], pa.float32())}, static=True)
+    rec.log(f"{VEHICLE_FRAME}/vehicle", {
+        d("Points3D", "positions", "Position3D"): pa.array([[0.0, 0.0, 0.0]], N.VEC3),
+        d("Points3D", "colors", "Color"): N.colors([(120, 200, 255)]),
+        d("Points3D", "labels", "Text"): N.texts(["vehicle"])}, static=True)
     if meta.steady_overlay is not None:
         ov = np.asarray(meta.steady_overlay, dtype=float)
-        rec.log(f"{VEHICLE_FRAME}/steady",
-                rr.LineStrips3D([ov], colors=[[255, 0, 255]], radii=[-2.0],
-                                labels=["steady solution"]), static=True)
+        rec.log(f"{VEHICLE_FRAME}/steady", {
+            d("LineStrips3D", "strips", "LineStrip3D"): _strips(ov, np.array([len(ov)])),
+            d("LineStrips3D", "radii", "Radius"): pa.array([-2.0], pa.float32()),
+            d("LineStrips3D", "colors", "Color"): N.colors([(255, 0, 255)]),
+            d("LineStrips3D", "labels", "Text"): N.texts(["steady solution"])}, static=True)
     for ent, rgb in TRAILS.items():  # colours static: the strips change, not they
-        rec.log(ent, rr.LineStrips3D.from_fields(colors=[rgb]), static=True)
+        rec.log(ent, {d("LineStrips3D", "colors", "Color"): N.colors([rgb])}, static=True)
     for ent, series in PLOTS.items():
-        rec.log(ent, rr.SeriesLines(names=[nm for _, nm, _ in series],
-                                    colors=[c for _, _, c in series]), static=True)
+        rec.log(ent, {d("SeriesLines", "colors", "Color"): N.colors([c for _, _, c in series]),
+                      d("SeriesLines", "names", "Name"): N.texts([nm for _, nm, _ in series])},
+                static=True)
     info = (f"towline {meta.version}\nscenario: {meta.scenario_name or '(unnamed)'}\n"
             f"nodes: {meta.n_nodes}\nsolver: {meta.solver}\n"
             f"model options: {meta.model_options}")
-    rec.log("run_info", rr.TextDocument(info), static=True)
+    log_text(rec, "run_info", info)
 
 
 class RerunSink:
@@ -501,16 +522,14 @@ class RerunSink:
         self.n_flushed = 0
 
     def open(self, meta: RunMeta) -> None:
-        import rerun as rr
-
         with defer_sigint(), self._lock:
             self.meta = meta
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            rec = rr.RecordingStream(self.application_id, recording_id=self.recording_id)
-            rec.save(self.path, default_blueprint=blueprint())
+            rec = N.Stream.recording(self.application_id, self.recording_id)
+            rec.save(self.path, default_blueprint=blueprint(self.application_id))
             self._rec = rec
             log_static(rec, meta)
-            rec.log(RUN_DOC, rr.TextDocument(json.dumps(run_document(meta))), static=True)
+            log_text(rec, RUN_DOC, json.dumps(run_document(meta)))
             rec.flush()
             self._q.start(self.flush_interval_s, self._send_pending, self.flush,
                           "towline-rrd-writer")
@@ -634,8 +653,6 @@ class RerunSink:
             rec = self._rec
             if rec is None:
                 return
-            import rerun as rr
-
             try:
                 self._send_pending()
                 if self._cable_tail is not None:  # the cable at the last sample
@@ -644,12 +661,9 @@ class RerunSink:
                     self._cable_tail = None
                 if self._since_trail and self._hist.n:  # the trail up to the last sample
                     self._send_trail(self._trail_points(0, [self._hist.n - 1]))
-                rec.log("run_status", rr.TextDocument(
-                    f"run ended: {status.reason}\n{status.message}\n"
-                    f"t_end = {status.t_end:g} s, {status.n_samples} samples"), static=True)
-                rec.log(STATUS_DOC, rr.TextDocument(json.dumps(status_metadata(
-                    status, n_logged=self.n_written, tension_scale=self.tension_scale))),
-                    static=True)
+                log_text(rec, "run_status", run_status_text(status))
+                log_text(rec, STATUS_DOC, json.dumps(status_metadata(
+                    status, n_logged=self.n_written, tension_scale=self.tension_scale)))
                 # a run that failed (often: a full disk) or a writer that stopped answering gets
                 # a short wait, not a minute's
                 bad = self._flush_failed is not None or status.reason == "error"
@@ -668,7 +682,7 @@ class RerunSink:
 
 
 class _TimeIndex:
-    """A ready ``sim_time`` column (the TimeColumnLike interface of rr.send_columns)."""
+    """A ready ``sim_time`` column (the SDK's TimeColumnLike interface of send_columns)."""
 
     __slots__ = ("_t",)
 

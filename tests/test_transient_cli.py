@@ -316,12 +316,11 @@ def test_unfinished_rrd_alone_exports_and_plots_what_it_holds(run, tmp_path, cap
 def _old_rrd(path, blocks, meta):
     """A recording as towline wrote it before the history was logged: the old plots (no body
     tension), no towline:history component, no towline/run document."""
-    import rerun as rr
-
     from towline.logs import rerun_sink as R
+    from towline.logs._rrd_native import Stream
 
     old_plots = {**R.PLOTS, "plots/tension": R.PLOTS["plots/tension"][:1]}
-    rec = rr.RecordingStream("towline")
+    rec = Stream.recording("towline")
     rec.save(path, default_blueprint=R.blueprint())
     R.log_static(rec, meta)
     saved = R.PLOTS
