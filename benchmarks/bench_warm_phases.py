@@ -5,7 +5,8 @@ Runs one command in a new process with a warm compile cache and prints the CPU t
 ``time.thread_time``: the main thread's alone, the part no second core can take over; CPU
 rather than wall because on a shared machine the wall time of the same work drifts by 2-3x
 with the load), and how often each function was called, of: the floor (``import numpy, numba``, the first thing done), importing rerun (the .rrd
-sink's import, simulate only), and the functions below, each with its callees.  The numba
+sink's Rerun modules, simulate only: rerun_bindings and pyarrow, or the whole SDK in an
+install whose sink logs through it), and the functions below, each with its callees.  The numba
 cache loads of a dispatcher land in the function that first calls it (numba's own first-use
 set-up, ~0.2-0.3 s, in the very first one).  Functions are wrapped only for timing; the
 command runs unchanged (the wrappers add ~10 % to the Python parts).
@@ -110,8 +111,14 @@ def wrap(modname, qual):
 c = clocks()
 from towline import cli
 add("import towline's commands", c)
-if CMD[0] == "simulate":
-    c = clocks(); import rerun; add("import rerun", c)
+if CMD[0] == "simulate":  # the .rrd sink's Rerun modules: its native module, or the whole SDK
+    c = clocks()
+    try:
+        from towline.logs import _rrd_native
+        import pyarrow, rerun_bindings
+    except ImportError:
+        import rerun
+    add("import Rerun (the .rrd sink)", c)
 for modname, qual in PH:
     importlib.import_module(modname)
 for modname, qual in PH:
