@@ -41,7 +41,8 @@ import numpy as np
 
 os.environ.setdefault("CI", "1")  # Rerun 0.41: no analytics
 
-import rerun  # noqa: E402,F401  (imported outside the timing, as the CLI does before the run)
+import pyarrow, rerun_bindings  # noqa: E402,F401  (imported outside the timing: the .rrd
+# sink logs through them, logs/_rrd_native.py)
 
 from towline.logs.cli import open_sinks, rerun_exe  # noqa: E402
 from towline.logs.live_sink import LiveSink, free_port, grpc_url, reachable  # noqa: E402
