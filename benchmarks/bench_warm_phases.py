@@ -8,7 +8,8 @@ with the load), and how often each function was called, of: the floor (``import 
 sink's Rerun modules, simulate only: rerun_bindings and pyarrow, or the whole SDK in an
 install whose sink logs through it), and the functions below, each with its callees.  The numba
 cache loads of a dispatcher land in the function that first calls it (numba's own first-use
-set-up, ~0.2-0.3 s, in the very first one).  Functions are wrapped only for timing; the
+set-up, ~0.2-0.3 s, in the very first one).  "garbage collection" is the time of Python's
+collector's passes (in whichever phase they fall).  Functions are wrapped only for timing; the
 command runs unchanged (the wrappers add ~10 % to the Python parts).
 
     python benchmarks/bench_warm_phases.py simulate [--repeats 3]   # implicit, default case
@@ -84,6 +85,15 @@ c0 = clocks()
 import numpy, numba
 add("floor: import numpy, numba", c0)
 PH = json.loads(sys.argv[1]); CMD = json.loads(sys.argv[2])
+import gc
+_gc = []
+
+def _collected(phase, info):  # Python's garbage collector, every pass after the floor
+    if phase == "start":
+        _gc.append(clocks())
+    elif _gc:
+        add("garbage collection (every pass)", _gc.pop(), 1)
+gc.callbacks.append(_collected)
 
 def wrap(modname, qual):
     obj = importlib.import_module(modname)
