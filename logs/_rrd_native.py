@@ -13,8 +13,9 @@ records both and compares them, call by call, for the SDK installed), so the rec
 one the SDK would write.
 
     rec = Stream.recording("towline")           # rr.RecordingStream("towline")
-    rec.save(path, blueprint_storage("towline", LAYOUT))
-    rec.log("world", {VIEW_COORDINATES: ...}, static=True)
+    rec.save(path, blueprint_storage("towline", layout))   # logs/rerun_sink.py LAYOUT
+    rec.log("run_info", {descriptor("TextDocument", "text", "Text"): texts(["..."])},
+            static=True)                        # rec.log("run_info", rr.TextDocument("..."))
     rec.send_columns(entity, indexes=[...], columns=[...])   # as rr.RecordingStream's
 """
 
