@@ -22,7 +22,7 @@ Distance of a sample to root k (dimensionless): the largest of
 (X the node positions in the vehicle frame, T the segment tensions, T_0 the body end's, R_B
 the body radius about the turn centre, d_B the body depth).  The measure with a reference is
 min over k of the largest distance to root k over the last window (one revolution in a turn,
-lumped/simulate.py ``_window`` on a straight leg); the root settled on is that k.  A leg run
+lumped/legs.py ``Itinerary.window`` on a straight leg); the root settled on is that k.  A leg run
 until converged ends when the measure is below tol: every sample of the last window, hence
 the reported settled values, are within tol (relative) of the discrete steady state.  Over a
 whole window, not at one sample: a standing oscillation passes through the steady state at
@@ -67,7 +67,7 @@ the discrete steady state: TR-BDF2's steps of ~15 s in a steady turn (Omega h ~ 
 the fig5 body radius 0.08 % inside it at N = 20 (measured), however long the run.  When the
 shape has stopped changing (window measure < STALL_FRACTION tol) and its distance to the
 steady state no longer falls (by less than STALL_DECAY over a window), the leg has stalled:
-the implicit stepper's tolerance is then tightened (lumped/simulate.py _tighten_step_tol);
+the implicit stepper's tolerance is then tightened (lumped/legs.py Itinerary.tighten_step_tol);
 when that is no longer possible the leg ends as 'converged' with off_equilibrium set: the
 summary shows how far off it settled, never hides it.
 """
@@ -76,11 +76,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
 from towline.errors import InputError, SolverError
+
+from . import frames
 
 PERIODIC_WINDOWS = 3  # windows of constant motion before a leg may be called periodic
 PERIODIC_MATCH = 1e-3  # mean and amplitude repeat within this fraction of the amplitude
@@ -90,6 +92,15 @@ UNDAMPED_MEAN = 0.5  # window means within this of the amplitude: a swing about 
 STALL_FRACTION = 0.1  # window measure (of tol) below which the shape has stopped changing
 STALL_DECAY = 0.1  # the distance to the steady state falls by less than this a window: stalled
 STATS = ("body_radius", "body_depth", "top_tension")
+# a leg is never called converged on fewer samples than this in its window (issue 14 item 5)
+MIN_SAMPLES_PER_WINDOW = 8
+HIST_PER_WINDOW = 200  # the history keeps about this many samples per window
+
+
+def history_stride(window: float, output_interval: float) -> int:
+    """The history takes every this many samples (window and output interval in s): about
+    HIST_PER_WINDOW per window."""
+    return max(1, int(round(window / HIST_PER_WINDOW / output_interval)))
 
 
 # ----------------------------------------------------------------------------- reference
@@ -104,7 +115,7 @@ class Root:
     verdict: str = ""
 
     def values(self) -> dict[str, float]:
-        """The settled quantities of lumped/simulate.py LegReport.settled, from the discrete
+        """The settled quantities of lumped/legs.py LegReport.settled, from the discrete
         steady state (SI)."""
         from .series import top_tension_at_vehicle
 
@@ -486,6 +497,24 @@ class Tracker:
                 return "undamped" if has_reference else "periodic"
         return ""
 
+    def verdict(self, t_steady: float, window: float, length: float, tol: float,
+                tighten: Callable[[], bool]) -> tuple[str, bool]:
+        """At a block end of a leg run until converged: ('converged', 'periodic' or
+        'undamped' (classify), or '' to go on; off_equilibrium).  The measure below tol is
+        'converged'; a stall off the steady state (stalled) asks tighten() (the step
+        tolerance, lumped/legs.py) and is 'converged' off the equilibrium when that did not
+        go on.  Nothing is decided on fewer than MIN_SAMPLES_PER_WINDOW samples in the
+        window.  t_steady: the start of the leg's constant motion (s); window (s); length:
+        the cable's (m)."""
+        if len(self.t) < MIN_SAMPLES_PER_WINDOW:
+            return "", False
+        m = self.measure
+        if math.isfinite(m) and m < tol:
+            return "converged", False
+        if self.stalled(window, tol):
+            return ("", False) if tighten() else ("converged", True)
+        return self.classify(t_steady, window, length, tol, self.root >= 0), False
+
     def window_summary(self) -> dict[str, dict[str, float]]:
         """Mean and peak-to-peak amplitude over the last window of body radius, depth and top
         tension (m, m, N)."""
@@ -537,3 +566,64 @@ class Tracker:
         h.measure_window = float(m[1]) if len(m) > 1 else math.nan
         h.root = int(m[2]) if len(m) > 2 else -1
         return h
+
+
+# ----------------------------------------------------------------------------- settled
+def steady_values(sol, kind: str) -> dict[str, float]:
+    """The settled quantities (lumped/legs.py LegReport.steady, SI) of a continuum steady
+    solution (steady.solver.Solution) for a leg of this kind ('turn': body radius and lag
+    angle; else nan)."""
+    turn = kind == "turn"
+    return {"body_radius": float(sol.R0) if turn else math.nan,
+            "body_depth": float(sol.depth), "top_tension": float(sol.T_vehicle),
+            "lag_angle": float(sol.lag) if turn else math.nan,
+            "body_x": float(sol.body_offset["x"]), "body_z": float(sol.body_offset["z"])}
+
+
+def percent_diff(got: dict[str, float], ref: dict[str, float],
+                 length: float) -> dict[str, float]:
+    """100 (got - ref) / |ref| per quantity (body_x, body_z: / the cable length (m); they
+    may be ~0)."""
+    out = {}
+    for k, sv in ref.items():
+        lv = got.get(k, math.nan)
+        den = length if k in ("body_x", "body_z") else abs(sv)
+        out[k] = 100.0 * (lv - sv) / den if math.isfinite(sv) and den != 0.0 else math.nan
+    return out
+
+
+def settle(lr, hist: Tracker, last, ref: Reference | None, *, tol: float, length: float,
+           kind: str, status: str = "converged") -> None:
+    """Fill a leg's report lr (lumped/legs.py LegReport) as it ends with status ('converged',
+    or 'periodic' / 'undamped' with the last window's mean and amplitude): the settled state
+    (last: the leg's last sample, a one-sample lumped/stream.py SampleBlock), the settle time
+    (hist.settle_time within tol * length m), and the comparison with ref, the leg's
+    discrete steady states (the root settled on, hist.root) and their continuum solutions."""
+    h = hist
+    lr.status = status
+    lr.settle_time = h.settle_time(tol * length) - lr.t_start
+    X = frames.to_vehicle(last.r[-1], last.vehicle_pos[-1], last.vehicle_heading[-1])
+    # a slack top segment: the vehicle does not tow the cable; flagged, not a steady tow
+    lr.slack_top = bool(last.tension[-1][int(last.n_deployed[-1]) - 2] <= 0.0)
+    lr.settled = {"body_radius": float(last.body_radius[-1]),
+                  "body_depth": float(last.body_depth[-1]),
+                  "top_tension": float(last.top_tension[-1]),
+                  "body_tension": float(last.tension[-1][0]),
+                  "lag_angle": float(last.lag_angle[-1]),
+                  "body_x": float(X[0, 0]), "body_z": float(X[0, 2])}
+    if status != "converged":
+        lr.window = h.window_summary()
+    if ref is None or not ref.ok:
+        lr.no_reference = ref.reason if ref is not None else "no steady reference"
+        lr.steady = lr.diff_percent = None
+        return
+    if status != "converged":  # nothing settled to compare with a steady state
+        lr.steady = lr.diff_percent = None
+        return
+    k = h.root if h.root >= 0 else 0
+    rt = ref.roots[k]
+    lr.root, lr.n_roots, lr.stability = k + 1, len(ref.roots), rt.verdict
+    lr.equilibrium = rt.values()
+    lr.equilibrium_diff_percent = percent_diff(lr.settled, lr.equilibrium, length)
+    lr.steady = steady_values(rt.solution, kind)
+    lr.diff_percent = percent_diff(lr.settled, lr.steady, length)

@@ -49,25 +49,20 @@ from towline.signals import Terminated, defer_sigint
 from . import frames
 from . import kernel as K
 from .checkpoint import CHECKPOINT_VERSION, read_checkpoint, write_checkpoint
-from .convergence import Reference, Tracker, distances, leg_reference
-from .metrics import LegMetrics, leg_metrics, parse_band, steady_reference
+from .convergence import Reference, Tracker, distances, history_stride, settle
+from .legs import Itinerary, LegReport
+from .metrics import parse_band
 from .model import DEFAULT_MAX_TIME, LumpedOptions, discretize, hanging_lengths
 from .packing import node_arc_lengths
-from .path import P_LEG, P_T0, Leg, Path, default_legs, path_eval
+from .path import Leg, Path, default_legs, path_eval
 from . import steppers
 from . import winch as WI
 from .series import Traces, top_tension_at_vehicle
 from .stream import RunMeta, RunStatus, SampleBlock, SampleSink, concat_blocks
 from .steady_link import rigid_velocities, steady_solution, vehicle_frame_to_inertial
+from .timegrid import TimeGrid
 
 STEPPER_NAMES = {k: steppers.get(k).label for k in steppers.KEYS}
-HIST_PER_WINDOW = 200
-STEP_TOL_TIGHTEN = 0.1  # implicit: factor on the step tolerance when a leg stalls off its root
-STEP_TOL_FLOOR = 1e-8  # implicit: the step tolerance is never tightened below this
-STEP_TOL_HELPED = 0.8  # a tightening that leaves more than this of the offset: stop tightening
-STEP_TOL_JUDGED = 2.0  # windows after a tightening before the leg may end off its steady state
-# a leg is never called converged on fewer samples than this in its window (issue 14 item 5)
-MIN_SAMPLES_PER_WINDOW = 8
 # blocks are stepped in batches of up to this many samples (and BATCH_SECONDS of wall time)
 # before their samples are handled: the per-block Python costs are paid per batch
 BATCH_SAMPLES = 512
@@ -96,93 +91,6 @@ def _version() -> str:
 
 
 # ----------------------------------------------------------------------------- results
-_DICT_FIELDS = ("settled", "steady", "diff_percent", "equilibrium", "equilibrium_diff_percent",
-                "window")
-
-
-@dataclass
-class LegReport:
-    """What happened on one leg (SI; times in s, angles in rad).
-
-    t_start/t_end: leg start and end (nan if not reached / not ended).
-    converged: the leg met the tolerance; t_converged: when (the block end where it was seen).
-    settle_time: from the leg start to the first time after which the body stays within
-      tol * l of its settled position in the vehicle frame.
-    settled: body_radius (m, nan straight), body_depth (m, down), top_tension (N),
-      lag_angle (rad, nan straight), body_x, body_z (m, vehicle frame).
-    steady: the same quantities from the steady solver (elastic, Morison added mass, same EA);
-    diff_percent: 100 (lumped - steady) / |steady| for each (body_x, body_z: / cable length).
-    status: 'converged' | 'periodic' | 'undamped' | '' (not ended by convergence);
-    equilibrium: the settled quantities of the discrete steady state the leg settled on
-      (lumped/convergence.py), equilibrium_diff_percent against it (as diff_percent);
-    root, n_roots: which root (1-based) of how many, stability: its verdict;
-    no_reference: why there is no steady reference ('' if there is one);
-    off_equilibrium: the leg stopped changing off its discrete steady state (by more than
-      tol: the stepper's own error, lumped/convergence.py) and ended there;
-    step_tol: the implicit stepper's step tolerance the leg ended with, when the leg stalled
-      off its steady state and the run tightened it (Simulation._tighten_step_tol; nan if not),
-      t_step_tol: when it last did (s), step_tol_measure: the leg's distance to its steady
-      state then;
-    window: mean and amplitude over the last window (periodic, undamped).
-    metrics: lumped.metrics.LegMetrics, the leg's transient answers (set when the run ends)."""
-
-    index: int
-    kind: str
-    t_start: float = math.nan
-    t_end: float = math.nan
-    open_ended: bool = False
-    converged: bool = False
-    t_converged: float = math.nan
-    settle_time: float = math.nan
-    settled: dict[str, float] | None = None
-    steady: dict[str, float] | None = None
-    diff_percent: dict[str, float] | None = None
-    status: str = ""
-    equilibrium: dict[str, float] | None = None
-    equilibrium_diff_percent: dict[str, float] | None = None
-    root: int = 0
-    n_roots: int = 0
-    stability: str = ""
-    no_reference: str = ""
-    window: dict[str, dict[str, float]] | None = None
-    off_equilibrium: bool = False
-    metrics: LegMetrics | None = None
-    step_tol: float = math.nan
-    t_step_tol: float = -math.inf
-    step_tol_measure: float = math.inf
-    slack_top: bool = False  # the top segment carried no tension at the settled state
-
-    def to_dict(self) -> dict[str, Any]:
-        def j(x):
-            if isinstance(x, LegMetrics):
-                return x.to_dict()
-            if isinstance(x, dict):
-                return {k: j(v) for k, v in x.items()}
-            if isinstance(x, float) and not math.isfinite(x):
-                return None
-            return x
-        return {k: j(v) for k, v in self.__dict__.items()}
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "LegReport":
-        def u(x):
-            if isinstance(x, dict):
-                return {k: u(v) for k, v in x.items()}
-            return math.nan if x is None else x
-        out = cls(index=d["index"], kind=d["kind"])
-        for k, v in d.items():
-            if k in ("index", "kind"):
-                continue
-            if k == "metrics":
-                out.metrics = LegMetrics.from_dict(v) if v else None
-                continue
-            setattr(out, k, v if k in ("open_ended", "converged", "status", "root",
-                                       "n_roots", "stability", "no_reference",
-                                       "off_equilibrium", "slack_top") else
-                    (None if v is None and k in _DICT_FIELDS else u(v)))
-        return out
-
-
 @dataclass
 class SimResult:
     """A finished (or stopped) run.
@@ -307,7 +215,7 @@ class Simulation:
         self.compare = compare
         tow = system.tow
         if _restart is not None:
-            self.path = Path.from_dict(_restart["path"])
+            path = Path.from_dict(_restart["path"])
         else:
             legs = list(legs) if legs is not None else default_legs(tow)
             k0 = 0.0
@@ -317,62 +225,50 @@ class Simulation:
                                      "'straight' (the scenario's tow has no turn radius)")
                 k0 = (1.0 if tow.turn == "port" else -1.0) / tow.turn_radius
             u0 = tow.speed if speed0 is None else float(speed0)
-            self.path = Path(legs=legs, speed0=u0, curvature0=k0)
-        umax = self.path.max_speed + system.current_speed
+            path = Path(legs=legs, speed0=u0, curvature0=k0)
+        umax = path.max_speed + system.current_speed
         self.disc = discretize(system, self.options, max_speed=3.0 * umax + 1e-9)
         self.length = system.cable.length
+        # the legs as the run goes (lumped/legs.py): the path, the current leg, the reports
+        self.itinerary = (Itinerary.restored(path, _restart["legs"], int(_restart["cur_leg"]),
+                                             system=system, options=self.options)
+                          if _restart is not None else
+                          Itinerary.new(path, system=system, options=self.options))
         self._winch_plan()
+        # the legs' references are of this line: its discretization's current, the winch's plan
+        self.itinerary.disc, self.itinerary.winch = self.disc, self.winch
         o = self.options
         self.stepper = steppers.get(o.stepper)
-        if _restart is not None:
-            self.dt = float(_restart["dt"])
-            self.k_out = int(_restart["k_out"])
-            self.block_steps = int(_restart["block_steps"])
-        else:
-            wmin = min(self._window(i) for i in range(len(self.path.legs)))
-            self.dt, self.k_out, self.block_steps = self.stepper.grid(o, self.disc.dt, wmin)
+        # the time grid (lumped/timegrid.py): t = t_origin + step dt, samples, blocks
+        self.grid = (TimeGrid.from_arrays(_restart) if _restart is not None else
+                     TimeGrid.for_run(self.stepper, o, self.disc.dt,
+                                      min(self.itinerary.windows()), path.t_start))
         self.n = self.n_stream
-        self._check_window_samples()
+        self.itinerary.check_output_interval(self.grid.output_interval)
         if self._scenario_given is not None:
             self.scenario = self._scenario_given
         else:  # SI, as resolved: the physics plus this run's [lumped] and [path]
             self.scenario = dict(system.to_dict(), lumped=self.options.to_dict(),
                                  path=dict(self.path.to_dict(), start=self.start))
-        self._steady: dict[int, Any] = {}
-        self._refs: dict[int, Reference] = {}
-        self._ss_cache: tuple[Any, dict[int, float]] = (None, {})
         self._steady_initial = None
         if compare or (o.initial == "steady" and _restart is None):
             self._solve_steady(need_initial=(o.initial == "steady" and _restart is None))
         if _restart is not None:
             self.r = np.ascontiguousarray(_restart["r"])
             self.v = np.ascontiguousarray(_restart["v"])
-            self.step = int(_restart["step"])
-            self.t_origin = float(_restart["t_origin"])
-            self.legs = [LegReport.from_dict(d) for d in _restart["legs"]]
             self.hist = Tracker.from_arrays(_restart)
-            self.cur_leg = int(_restart["cur_leg"])
             self._sampled0 = True
             self.ist = (np.ascontiguousarray(_restart["ist"], dtype=float)
                         if _restart.get("ist") is not None else None)
             if self.winch is not None:
                 self.winch.restore(_restart["line_L0"], self.t_origin + self.step * self.dt)
         else:
-            self.t_origin = self.path.t_start
-            self.step = 0
             self.r, self.v = self._initial_state()
-            self.legs = [LegReport(index=i, kind=lg.kind, open_ended=lg.open_ended)
-                         for i, lg in enumerate(self.path.legs)]
-            self.legs[0].t_start = self.t_origin
             self.hist = Tracker()
-            self.cur_leg = 0
             self._sampled0 = False
             self.ist = None
         self.ist = self.stepper.state(self.ist, self.length, self.step_tol,
                                       self.r.shape[0], o)
-        for i, lg in self._steady.items():
-            if lg is not None:
-                self.legs[i].steady = self._steady_dict(lg, self.path.legs[i].kind)
         # the samples' derived columns for the legs' transient metrics (kept in checkpoints)
         self.traces = Traces.from_arrays(_restart or {})
 
@@ -382,6 +278,55 @@ class Simulation:
         the stepper's own error (which varies with the step size) stays well below the
         convergence tolerance and cannot keep a leg from converging."""
         return min(self.options.step_tol, 0.1 * self.options.tol)
+
+    # -- the time grid (lumped/timegrid.py TimeGrid) and the legs (lumped/legs.py Itinerary)
+    @property
+    def dt(self) -> float:
+        """The time grid's step (s): RK4's step, the implicit stepper's sample grid."""
+        return self.grid.dt
+
+    @property
+    def k_out(self) -> int:
+        """Steps per sample."""
+        return self.grid.k_out
+
+    @property
+    def block_steps(self) -> int:
+        """Steps per block."""
+        return self.grid.block_steps
+
+    @property
+    def t_origin(self) -> float:
+        """The time of step 0 (s)."""
+        return self.grid.t_origin
+
+    @property
+    def step(self) -> int:
+        """The state's step on the time grid: its time is t_origin + step * dt."""
+        return self.grid.step
+
+    @step.setter
+    def step(self, value: int) -> None:
+        self.grid.step = value
+
+    @property
+    def path(self) -> Path:
+        """The vehicle's path, with the ends of the legs that converged (lumped/path.py)."""
+        return self.itinerary.path
+
+    @property
+    def legs(self) -> list[LegReport]:
+        """Each leg's report."""
+        return self.itinerary.reports
+
+    @property
+    def cur_leg(self) -> int:
+        """The leg the state is on."""
+        return self.itinerary.current
+
+    @property
+    def _refs(self) -> dict[int, Reference]:
+        return self.itinerary.refs
 
     # -- the winch (lumped/winch.py)
     def _winch_plan(self) -> None:
@@ -409,40 +354,6 @@ class Simulation:
         return None if self.winch is None else self.winch.line
 
     # -- set-up
-    def _leg_motion(self, i: int) -> tuple[float, float]:
-        """(speed, curvature) of leg i once its ramps are done."""
-        u = self.path.speed0
-        for lg in self.path.legs[: i + 1]:
-            if lg.speed is not None:
-                u = lg.speed
-        return u, self.path.legs[i].curvature
-
-    def _window(self, i: int) -> float:
-        u, k = self._leg_motion(i)
-        if k != 0.0 and u > 0.0:
-            return 2.0 * math.pi / (u * abs(k))
-        if self.options.window is not None:
-            return float(self.options.window)
-        l_ = self.system.cable.length
-        w = max(60.0, 2.0 * math.pi * math.sqrt(l_ / self.system.fluid.g))
-        if u > 0.0:
-            w = max(w, l_ / u)
-        return w
-
-    def _check_window_samples(self) -> None:
-        """Refuse an output interval so long that an open-ended leg's convergence window
-        (one revolution in a turn) holds fewer than MIN_SAMPLES_PER_WINDOW samples: that leg
-        could never converge (issue 14 item 5)."""
-        out = self.dt * self.k_out
-        for i, lg in enumerate(self.path.legs):
-            w = self._window(i)
-            if lg.open_ended and w / out < MIN_SAMPLES_PER_WINDOW - 1e-9:
-                raise InputError("lumped.output_interval", out,
-                                 f"at most {w / MIN_SAMPLES_PER_WINDOW:.4g} s: leg {i + 1}'s "
-                                 f"convergence window ({w:.4g} s"
-                                 + (", one revolution" if lg.kind == "turn" else "")
-                                 + f") must hold at least {MIN_SAMPLES_PER_WINDOW} samples")
-
     def _current_along(self) -> float:
         if self.options.current is None:
             return float(self.system.tow.current)
@@ -467,48 +378,7 @@ class Simulation:
                 sol = sols[self.root - 1]
             self._steady_initial = sol
         if self.compare:
-            for i in range(len(self.path.legs)):  # fixed legs too: where they ended
-                if self.path.legs[i].kind == "track":  # no steady state to compare with
-                    self._steady[i] = None
-                    continue
-                ref = self._reference(i)
-                self._steady[i] = ref.roots[0].solution if ref is not None and ref.ok \
-                    else None
-
-    def _reference(self, i: int) -> Reference | None:
-        """Leg i's discrete steady states (lumped/convergence.py), cached; None while the
-        heading of a straight leg in a current is not known yet (it follows the legs before)."""
-        if i in self._refs:
-            return self._refs[i]
-        u, k = self._leg_motion(i)
-        cur = np.asarray(self.disc.current, dtype=float)
-        heading = 0.0
-        if k == 0.0 and (np.any(cur != 0.0) or self.disc.profile is not None):
-            t_ss = self._steady_start(i)
-            if not math.isfinite(t_ss) or (i > 0 and not math.isfinite(
-                    self.path.leg_starts[i])):
-                return None
-            heading = float(self.path.state(t_ss)[9])
-        if self.winch is not None and self.winch.leg_lengths[i] != self.length:
-            # the steady state of the line as the winch left it: the continuum at that
-            # length, the discrete one on the line's own segments (lumped/winch.py)
-            w = self.winch
-            ref = leg_reference(WI.system_at_length(self.system, w.leg_lengths[i]),
-                                self.options, u, k, cur, heading, profile=self.disc.profile,
-                                line=w.leg_lines[i])
-        else:
-            ref = leg_reference(self.system, self.options, u, k, cur, heading,
-                                profile=self.disc.profile)
-        self._refs[i] = ref
-        return ref
-
-    @staticmethod
-    def _steady_dict(sol, kind: str) -> dict[str, float]:
-        turn = kind == "turn"
-        return {"body_radius": float(sol.R0) if turn else math.nan,
-                "body_depth": float(sol.depth), "top_tension": float(sol.T_vehicle),
-                "lag_angle": float(sol.lag) if turn else math.nan,
-                "body_x": float(sol.body_offset["x"]), "body_z": float(sol.body_offset["z"])}
+            self.itinerary.solve_steady()
 
     def _initial_state(self) -> tuple[np.ndarray, np.ndarray]:
         n = self.disc.n_segments + 1
@@ -551,7 +421,7 @@ class Simulation:
 
     def meta(self) -> RunMeta:
         overlay = None
-        for i, sol in self._steady.items():
+        for i, sol in self.itinerary.steady.items():
             if sol is not None and self.path.legs[i].kind == "turn":
                 overlay = np.asarray(sol.shape_in_vehicle_frame(), dtype=float)
                 break
@@ -561,7 +431,7 @@ class Simulation:
                   "dt_auto_limits": d.dt_limits, "dt_safety": self.options.dt_safety,
                   "output_interval": self.dt * self.k_out, "steps_per_sample": self.k_out,
                   "block_steps": self.block_steps, "tol": self.options.tol,
-                  "windows": [self._window(i) for i in range(len(self.path.legs))],
+                  "windows": self.itinerary.windows(),
                   "max_time": self.options.max_time,
                   "stretch_limit": self.options.stretch_limit,
                   "initial": self.options.initial, "start": self.start}
@@ -616,20 +486,6 @@ class Simulation:
     def _vehicle_frame(self, r, vp, h):
         return frames.to_vehicle(r, vp, h)
 
-    def _hist_every(self, li: int) -> int:
-        w = self._window(li)
-        return max(1, int(round(w / HIST_PER_WINDOW / (self.dt * self.k_out))))
-
-    def _steady_start(self, li: int) -> float:
-        """Start of leg li's last (constant) piece (cached per path: a block asks per leg)."""
-        path, cache = self._ss_cache
-        if path is not self.path:
-            self._ss_cache = path, cache = self.path, {}
-        if li not in cache:
-            rows = self.path.pieces[self.path.pieces[:, P_LEG] == li]
-            cache[li] = float(rows[-1, P_T0]) if len(rows) else math.nan
-        return cache[li]
-
     def _update(self, blk: SampleBlock, steps: np.ndarray):
         """History per sample; the convergence measure once per block, at its last history
         sample (convergence is decided only at block ends, so the decision is the same as
@@ -655,14 +511,15 @@ class Simulation:
         runs = []
         for a, b in zip(cuts[:-1], cuts[1:]):
             li = int(leg[a])
-            sel = a + np.flatnonzero(steps[a:b] % (self.k_out * self._hist_every(li)) == 0)
+            every = history_stride(self.itinerary.window(li), self.grid.output_interval)
+            sel = a + np.flatnonzero(steps[a:b] % (self.k_out * every) == 0)
             t, X = blk.t[sel], Xb[sel]
             br, bd = blk.body_radius[sel], blk.body_depth[sel]
             d = None
             if len(sel) and self.path.legs[li].open_ended:
                 # from the leg's constant motion on: measured against its reference
-                has = t >= self._steady_start(li) - 1e-9
-                ref = self._reference(li) if has.any() else None
+                has = t >= self.itinerary.steady_start(li) - 1e-9
+                ref = self.itinerary.reference(li) if has.any() else None
                 if ref is not None and ref.ok:
                     j = int(np.argmax(has))
                     ten = blk.tension[sel[j:]]
@@ -688,106 +545,20 @@ class Simulation:
             i0, i1 = np.searchsorted(sel, (a0, b0))
             if i1 > i0:
                 self.hist.add_rows(t[i0:i1], X[i0:i1], br[i0:i1], bd[i0:i1], tt[i0:i1],
-                                   None if d is None else d[i0:i1], self._window(li))
+                                   None if d is None else d[i0:i1], self.itinerary.window(li))
                 pending = int(sel[i1 - 1])
         if pending >= 0:
             li = self.cur_leg
-            self.hist.evaluate(self._steady_start(li), self._window(li), self.length,
+            self.hist.evaluate(self.itinerary.steady_start(li), self.itinerary.window(li),
+                               self.length,
                                self.options.tol)
             blk.convergence[pending:s1] = self.hist.measure
 
-    def _tighten_step_tol(self, t: float) -> bool:
-        """A leg stalled off its discrete steady state at time t (s; lumped/convergence.py
-        Tracker.stalled): with the implicit stepper, tighten its step tolerance by
-        STEP_TOL_TIGHTEN (down to STEP_TOL_FLOOR) and go on; True if it did, or if the last
-        tightening is less than a window old (the shape is still moving to its new offset,
-        slowly: a stall seen then is that approach).  False (the leg then ends off its steady
-        state) also when the last tightening did not bring the offset below STEP_TOL_HELPED of
-        what it was: then the offset is not the step size's (a tightening shrinks a step-size
-        bias ~4.6x, but the shape approaches its new offset at the leg's slowest decay, so
-        the next stall sees only part of that: fig5 N = 20, the offset down 38 % at the stall
-        after the first; aerial-orbit N = 20, 75 % and 55 % after its first two).  Those
-        two ends (the floor, no help) wait until STEP_TOL_JUDGED windows after the last
-        tightening: the measure is the worst sample of the window, and the window after a
-        tightening holds the stepper's own transient to its smaller steps.
-        TR-BDF2's error control accepts a steady bias of the rotating shape of O((Omega h)^2)
-        (its second-order error on the revolution), with steps h ~ tol^(1/3): a tenth of the
-        tolerance shrinks the bias ~4.6x (docs/settled-verdict.md).  The next leg goes back
-        to step_tol."""
-        lr = self.legs[self.cur_leg]
-        if self.ist is None:
-            return False
-        w = self._window(self.cur_leg)
-        if t - lr.t_step_tol < w * (1.0 - 1e-9):
-            return True
-        m = self.hist.measure
-        tol = self.stepper.tol(self.ist)
-        if tol is None:
-            return False  # a stepper without a step tolerance
-        if tol <= STEP_TOL_FLOOR * (1.0 + 1e-9) or m > STEP_TOL_HELPED * lr.step_tol_measure:
-            # at the floor, or the last tightening did not help enough: the leg ends, but
-            # not on a window that still holds the stepper's own transient to the smaller
-            # steps (fig9-noonan N = 20: step rejections and body-end tension spikes of
-            # 1.9e-4 up to 57 s after the tightening to the floor at 993 s, a window being
-            # 63 s; judged at 1056 s it ended off_equilibrium, given until 1119 s it
-            # converged at 1143 s)
-            return bool(t - lr.t_step_tol < STEP_TOL_JUDGED * w * (1.0 - 1e-9))
-        self.stepper.set_tol(self.ist, max(STEP_TOL_FLOOR, STEP_TOL_TIGHTEN * tol))
-        lr.step_tol, lr.t_step_tol, lr.step_tol_measure = float(self.stepper.tol(self.ist)), t, m
-        return True
-
     def _leg_changed(self, li: int, t: float):
-        if self.ist is not None:
-            self.stepper.set_tol(self.ist, self.step_tol)
-        self.legs[self.cur_leg].t_end = self.path.leg_starts[li] if li < len(
-            self.path.leg_starts) else t
-        self.cur_leg = li
-        self.legs[li].t_start = self.path.leg_starts[li]
+        """The samples reached leg li at time t (s): the legs switch (lumped/legs.py, the
+        step tolerance back to step_tol), the convergence history starts afresh."""
+        self.itinerary.switch(li, t, self.stepper, self.ist, self.step_tol)
         self.hist = Tracker()
-
-    def _settle(self, lr: LegReport, last: SampleBlock, status: str = "converged"):
-        """Fill the settled state, settle time and reference comparison of the current leg
-        (status 'converged', or 'periodic' / 'undamped' with the last window's mean and
-        amplitude)."""
-        h = self.hist
-        lr.status = status
-        lr.settle_time = h.settle_time(self.options.tol * self.length) - lr.t_start
-        X = self._vehicle_frame(last.r[-1], last.vehicle_pos[-1], last.vehicle_heading[-1])
-        # a slack top segment: the vehicle does not tow the cable; flagged, not a steady tow
-        lr.slack_top = bool(last.tension[-1][int(last.n_deployed[-1]) - 2] <= 0.0)
-        lr.settled = {"body_radius": float(last.body_radius[-1]),
-                      "body_depth": float(last.body_depth[-1]),
-                      "top_tension": float(last.top_tension[-1]),
-                      "body_tension": float(last.tension[-1][0]),
-                      "lag_angle": float(last.lag_angle[-1]),
-                      "body_x": float(X[0, 0]), "body_z": float(X[0, 2])}
-        if status != "converged":
-            lr.window = h.window_summary()
-        ref = self._refs.get(lr.index)
-        if ref is None or not ref.ok:
-            lr.no_reference = ref.reason if ref is not None else "no steady reference"
-            lr.steady = lr.diff_percent = None
-            return
-        if status != "converged":  # nothing settled to compare with a steady state
-            lr.steady = lr.diff_percent = None
-            return
-        k = h.root if h.root >= 0 else 0
-        rt = ref.roots[k]
-        lr.root, lr.n_roots, lr.stability = k + 1, len(ref.roots), rt.verdict
-        lr.equilibrium = rt.values()
-        lr.equilibrium_diff_percent = self._diff(lr.settled, lr.equilibrium)
-        lr.steady = self._steady_dict(rt.solution, self.path.legs[lr.index].kind)
-        lr.diff_percent = self._diff(lr.settled, lr.steady)
-
-    def _diff(self, got: dict[str, float], ref: dict[str, float]) -> dict[str, float]:
-        """100 (got - ref) / |ref| per quantity (body_x, body_z: / cable length; they may be
-        ~0)."""
-        out = {}
-        for k, sv in ref.items():
-            lv = got.get(k, math.nan)
-            den = self.length if k in ("body_x", "body_z") else abs(sv)
-            out[k] = 100.0 * (lv - sv) / den if math.isfinite(sv) and den != 0.0 else math.nan
-        return out
 
     # -- checkpoint (file layout and checks: lumped/checkpoint.py)
     def save_checkpoint(self, file: str | FsPath) -> None:
@@ -800,9 +571,7 @@ class Simulation:
                 "legs": [lg.to_dict() for lg in self.legs], "start": self.start}
         arrays = dict(self.hist.to_arrays(self.n), **self.traces.to_arrays())
         write_checkpoint(file, _jsonable(info), dict(
-            r=self.r, v=self.v, step=np.array(self.step), t_origin=np.array(self.t_origin),
-            dt=np.array(self.dt), k_out=np.array(self.k_out),
-            block_steps=np.array(self.block_steps), cur_leg=np.array(self.cur_leg),
+            r=self.r, v=self.v, **self.grid.to_arrays(), cur_leg=np.array(self.cur_leg),
             **({"ist": self.ist} if self.ist is not None else {}),
             **({"line_L0": self.line.L0} if self.winch is not None else {}), **arrays))
 
@@ -868,49 +637,29 @@ class Simulation:
 
     def _decide_block_end(self, t_now: float) -> str:
         """At a block end: the current (open-ended) leg's verdict ('converged', or 'periodic'
-        / 'undamped' from lumped/convergence.py), if any; then the leg ends here (the path
-        switches to the next leg).  Returns the verdict when that was the last leg, else ''.
-        Nothing is decided on fewer than MIN_SAMPLES_PER_WINDOW samples in the window."""
+        / 'undamped': lumped/convergence.py Tracker.verdict, the step tolerance tightened on a
+        stall: lumped/legs.py), if any; then the leg's report is settled and the leg ends here
+        (the path switches to the next leg).  Returns the verdict when that was the last leg,
+        else ''."""
         o = self.options
-        m = self.hist.measure
-        lg = self.path.legs[self.cur_leg]
-        lr = self.legs[self.cur_leg]
+        it = self.itinerary
+        li = it.current
+        lg, lr = self.path.legs[li], self.legs[li]
         verdict = ""
-        if (lg.open_ended and self.cur_leg not in self.path.leg_ends
-                and len(self.hist.t) >= MIN_SAMPLES_PER_WINDOW):
-            if math.isfinite(m) and m < o.tol:
-                verdict = "converged"
-            elif self.hist.stalled(self._window(self.cur_leg), o.tol):
-                if not self._tighten_step_tol(t_now):
-                    verdict = "converged"
-                    lr.off_equilibrium = True
-            else:
-                verdict = self.hist.classify(
-                    self._steady_start(self.cur_leg),
-                    self._window(self.cur_leg), self.length, o.tol,
-                    self.hist.root >= 0)
+        if lg.open_ended and li not in self.path.leg_ends:
+            verdict, off = self.hist.verdict(
+                it.steady_start(li), it.window(li), self.length, o.tol,
+                lambda: it.tighten_step_tol(t_now, self.stepper, self.ist, self.hist.measure))
+            if off:
+                lr.off_equilibrium = True
         if not verdict:
             return ""
         lr.converged = verdict == "converged"
         lr.t_converged = t_now
         blk, i = self._last
-        self._settle(lr, blk.sub(i, i + 1), verdict)
-        self.path = self.path.with_leg_end(self.cur_leg, t_now)
-        if self.winch is not None:  # the legs after it now start: their winch plan too
-            self.winch.rebuild(self.path)
-            self.winch.sync(t_now)
-        if self.cur_leg == len(self.path.legs) - 1:
-            lr.t_end = t_now
-            return verdict
-        return ""
-
-    def _no_convergence_after_blowup(self) -> None:
-        """Guard (issue 14 item 5): after a blow-up, no leg from the one that blew up on is
-        reported converged (a leg that converged before it keeps its result)."""
-        for lr in self.legs[self.cur_leg + 1:]:
-            lr.converged = False
-            lr.t_converged = math.nan
-            lr.settled = lr.diff_percent = None
+        settle(lr, self.hist, blk.sub(i, i + 1), it.refs.get(lr.index), tol=o.tol,
+               length=self.length, kind=lg.kind, status=verdict)
+        return verdict if it.end_current(t_now) else ""
 
     # -- run
     def run(self, sinks: Sequence[SampleSink] = (), *,
@@ -929,7 +678,7 @@ class Simulation:
         steps0 = self.step
         compile0 = compile_seconds()
         o = self.options
-        cap = self.block_steps // self.k_out + 2  # the most samples a block writes
+        cap = self.grid.samples_per_block
         # the most blocks in a batch (with a winch a batch also ends before the block that
         # puts a node in or takes one out: _step_blocks)
         nb = max(1, BATCH_SAMPLES // cap)
@@ -1010,7 +759,7 @@ class Simulation:
                         if code != K.OK:
                             reason = "blowup"
                             message = self._blowup_message(code)
-                            self._no_convergence_after_blowup()
+                            self.itinerary.void_after_blowup()
                             if sink_error is not None:
                                 raise sink_error
                             break
@@ -1026,7 +775,7 @@ class Simulation:
                         progress({"t": t_now, "measure": self.hist.measure, "tol": o.tol,
                                   "leg": self.cur_leg, "n_legs": len(self.path.legs),
                                   "leg_start": self.legs[self.cur_leg].t_start,
-                                  "window": self._window(self.cur_leg),
+                                  "window": self.itinerary.window(self.cur_leg),
                                   "max_time": o.max_time})
             except KeyboardInterrupt as e:
                 # a signal held to the end of a block that itself ended the run (blow-up,
@@ -1040,7 +789,9 @@ class Simulation:
             t_end = self.t_origin + self.step * self.dt
             if reason == "finished" and not message and not math.isinf(self.path.t_end):
                 self.legs[self.cur_leg].t_end = t_end
-            self._leg_metrics(t_end)
+            self.itinerary.finish(self.traces.columns(),
+                                  parse_band(o.settle_band, "lumped.settle_band"), t_end,
+                                  self.dt)
             status = RunStatus(reason=reason, message=message, t_end=t_end,
                                n_samples=n_samples, legs=[lg.to_dict() for lg in self.legs])
             if checkpoint is not None:
@@ -1083,23 +834,10 @@ class Simulation:
         return res
 
     def _next_block(self) -> int:
-        """Steps of the next block: to the next multiple of block_steps, cut at the path's
-        end and (a fixed step) at max_time; <= 0 when the run stops here."""
-        o = self.options
-        t_stop = min(o.max_time, self.path.t_end)
-        n_left = int(math.floor((t_stop - self.t_origin) / self.dt + 1e-9)) - self.step
-        if n_left <= 0:
-            return n_left
-        to_end = self.block_steps - self.step % self.block_steps
-        if self.stepper.tol(self.ist) is not None and o.max_time < self.path.t_end:
-            # an adaptive stepper's steps depend on where a block ends: max_time inside a
-            # block would cut a step the uninterrupted run does not cut, and a restart could
-            # not continue it bit for bit.  So max_time stops at the end of the block it
-            # falls in (the path's end still cuts).
-            n_path = (math.inf if math.isinf(self.path.t_end) else int(math.floor(
-                (self.path.t_end - self.t_origin) / self.dt + 1e-9)) - self.step)
-            return min(to_end, n_path)
-        return min(to_end, n_left)
+        """Steps of the next block (lumped/timegrid.py TimeGrid.next_block: cut at the path's
+        end and, a fixed step, at max_time); <= 0 when the run stops here."""
+        return self.grid.next_block(self.path.t_end, self.options.max_time,
+                                    self.stepper.tol(self.ist) is not None)
 
     def _step_blocks(self, nsteps, nb, cap, out_r, out_v, out_t, out_s) -> list[_BlockEnd]:
         """Step up to nb blocks, the first of nsteps steps, each one stepper call exactly as
@@ -1163,41 +901,13 @@ class Simulation:
             s0 = e.samples
             if code != K.OK:
                 break
-            if self.step % self.block_steps == 0:
+            if self.grid.at_block_end():
                 stop = self._decide_block_end(self.t_origin + self.step * self.dt)
             if stop or self.path is not path0 or self.stepper.tol(self.ist) != tol0:
                 break
         if not s0:
             return code, stop, None
         return code, stop, batch if s0 == ns else batch.sub(0, s0)
-
-    def _leg_metrics(self, t_end: float) -> None:
-        """Each leg's transient metrics (lumped/metrics.py) from this run's samples."""
-        cols = self.traces.columns()
-        band = parse_band(self.options.settle_band, "lumped.settle_band")
-        for lr in self.legs:  # the leg's samples, from the one at its start time
-            t1 = lr.t_end if math.isfinite(lr.t_end) else t_end
-            sel = (cols["t"] >= lr.t_start - 1e-9 * self.dt) & (cols["t"] <= t1 + 1e-9 * self.dt)
-            if np.any(sel):
-                own = cols["leg"][sel] == lr.index  # radius, lag: about this leg's centre
-                ser = {k: (np.where(own, v[sel], np.nan) if k in ("body_radius", "lag_angle")
-                           else v[sel]) for k, v in cols.items()
-                       if k != "deployed_length" or self.winch is not None}
-                ref = self._refs.get(lr.index)
-                if not lr.open_ended and ref is not None and ref.ok and len(ref.roots) > 1:
-                    # a fixed leg's own steady state: the root nearest its end state
-                    r1, d1 = ser["body_radius"][-1], ser["body_depth"][-1]
-                    sol = min((rt.solution for rt in ref.roots),
-                              key=lambda q: math.hypot(q.R0 - r1, q.depth - d1))
-                    lr.steady = self._steady_dict(sol, self.path.legs[lr.index].kind)
-                tol = self.options.tol  # the run's resolution: its convergence tolerance
-                top = np.abs(ser["top_tension"])
-                res = {"length": tol * self.length, "angle": tol,
-                       "force": tol * float(np.max(top)) if np.all(np.isfinite(top)) else 0.0}
-                lr.metrics = leg_metrics(
-                    cols["t"][sel], ser, settled=lr.converged,
-                    band=band, steady=steady_reference(lr.steady), t_start=lr.t_start,
-                    t_end=t1, resolution=res)
 
     def _stats(self, ist0) -> dict[str, float] | None:
         return self.stepper.stats(self.ist, ist0)
