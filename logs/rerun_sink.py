@@ -62,6 +62,7 @@ from pathlib import Path
 
 import numpy as np
 
+from towline.lumped.frames import to_vehicle_block
 from towline.lumped.series import INPUTS, inputs
 from towline.lumped.stream import RunMeta, RunStatus, SampleBlock
 from towline.jit import njit
@@ -162,14 +163,9 @@ def _series(block: SampleBlock, key: str) -> np.ndarray:
 
 def to_vehicle_frame(r: np.ndarray, pos: np.ndarray, h: np.ndarray) -> np.ndarray:
     """Inertial positions r (k, n, 3) -> vehicle frame (x forward (cos h, 0, -sin h), y up,
-    z starboard (sin h, 0, cos h)), origin at the vehicle pos (k, 3); h (k,) rad."""
-    d = r - pos[:, None, :]
-    c, s = np.cos(h)[:, None], np.sin(h)[:, None]
-    out = np.empty_like(d)
-    out[..., 0] = c * d[..., 0] - s * d[..., 2]
-    out[..., 1] = d[..., 1]
-    out[..., 2] = s * d[..., 0] + c * d[..., 2]
-    return out
+    z starboard (sin h, 0, cos h)), origin at the vehicle pos (k, 3); h (k,) rad: the one
+    transform, lumped/frames.py to_vehicle_block."""
+    return to_vehicle_block(r, pos, h)
 
 
 def vehicle_quaternion(h: np.ndarray) -> np.ndarray:

@@ -150,7 +150,7 @@ def current_along(current: np.ndarray, heading: float) -> float | None:
     current vector (m/s) for a course at heading (rad), or None if it has a component across
     the course (or vertical): then the steady solver has no like-with-like case."""
     c = np.asarray(current, dtype=float)
-    e = np.array([math.cos(heading), 0.0, -math.sin(heading)])
+    e = frames.forward(heading)
     a = float(c @ e)
     if np.linalg.norm(c - a * e) > 1e-9 * max(1.0, float(np.linalg.norm(c))):
         return None

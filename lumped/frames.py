@@ -3,14 +3,27 @@
 Inertial: x east-like (the initial course), y up, z to starboard of the initial course.
 Vehicle frame at heading h (rad, the path's vs[9]): origin at the vehicle's attachment point,
 x forward (cos h, 0, -sin h), y up, z starboard (sin h, 0, cos h).  Every conversion between
-the two in the lumped model goes through here (lumped/steady_link.py, lumped/simulate.py,
-lumped/equilibrium.py, validation)."""
+the two goes through here (lumped/steady_link.py, lumped/simulate.py, lumped/convergence.py,
+lumped/equilibrium.py, lumped/series.py, logs/rerun_sink.py, validation).  (The steady
+solver's own rotation of a current to a course, steady/current.py ``Current.rotated``, is the
+same rotation below the lumped package, which steady does not import.)"""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
+
+
+def forward(h: float) -> np.ndarray:
+    """(3,) the vehicle frame's x axis (forward) in inertial components, at heading h (rad)."""
+    return np.array([math.cos(h), 0.0, -math.sin(h)])
+
+
+def starboard(h: float) -> np.ndarray:
+    """(3,) the vehicle frame's z axis (starboard) in inertial components, at heading h
+    (rad); a port turn's centre is at -starboard(h) / curvature from the vehicle."""
+    return np.array([math.sin(h), 0.0, math.cos(h)])
 
 
 def to_vehicle(r: np.ndarray, origin: np.ndarray, h: float) -> np.ndarray:

@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import frames
 from .stream import SampleBlock
 
 # column -> (unit kind of towline/units.py, description)
@@ -88,10 +89,10 @@ def top_tension_at_vehicle(tension: np.ndarray) -> np.ndarray:
 
 
 def body_frame(r_body: np.ndarray, vehicle_pos: np.ndarray, heading: np.ndarray) -> np.ndarray:
-    """(k, 3) body positions (m) in the vehicle frame from inertial (k, 3) positions."""
-    d = np.asarray(r_body, float) - np.asarray(vehicle_pos, float)
-    c, s = np.cos(heading), np.sin(heading)
-    return np.stack([d[:, 0] * c - d[:, 2] * s, d[:, 1], d[:, 0] * s + d[:, 2] * c], axis=1)
+    """(k, 3) body positions (m) in the vehicle frame from inertial (k, 3) positions
+    (lumped/frames.py to_vehicle_block; heading (k,) rad)."""
+    r = np.asarray(r_body, float)[:, None, :]
+    return frames.to_vehicle_block(r, np.asarray(vehicle_pos, float), heading)[:, 0, :]
 
 
 #: the per-sample quantities :func:`derive_from` needs: what a log must hold to give every

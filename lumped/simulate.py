@@ -1,5 +1,5 @@
-"""The time-domain run: initial state, RK4 blocks in numba, samples to sinks, convergence in the
-vehicle frame, leg switching, blow-up detection, checkpoint and restart.
+"""The time-domain run: the orchestrator that steps blocks, hands their samples to the sinks,
+decides at each block end and stops, with a checkpoint that continues exactly.
 
     from towline.scenario import build_system
     from towline.lumped.simulate import Simulation
@@ -9,24 +9,30 @@ vehicle frame, leg switching, blow-up detection, checkpoint and restart.
     res.status.reason, res.legs[0].settle_time, res.legs[0].settled, res.legs[0].diff_percent
     res.samples.t, res.samples.r, res.samples.tension   # lumped.stream.SampleBlock (all samples)
 
-Convergence (SI, dimensionless measure).  On a leg of constant speed and curvature, with ``W``
-one revolution ``2 pi / |Omega|`` in a turn (a time window on a straight leg, default
-``max(60 s, l / U, 2 pi sqrt(l / g))``), the measure at time ``t`` is
+What each part is and where it lives:
 
-    max over the samples in [t - W, t] of max over nodes |X_i(t') - X_i(t)|  /  l
+    the time grid: dt, samples, blocks, max_time      lumped/timegrid.py  TimeGrid (sim.grid)
+    the legs: current leg, switching, references,      lumped/legs.py      Itinerary
+      step-tolerance reset and tightening, reports                         (sim.itinerary)
+    convergence measure, verdicts, settled report      lumped/convergence.py  Tracker, settle
+    inertial <-> vehicle frame                         lumped/frames.py
+    steppers (RK4, TR-BDF2) behind one interface       lumped/steppers/
+    checkpoint file layout and checks                  lumped/checkpoint.py
+    the winch's nodes in and out                       lumped/winch.py     WinchRun
+    the sample stream and its sinks                    lumped/stream.py
 
-with ``X`` the node positions in the vehicle frame (lumped/stream.py), together with the
-peak-to-peak of the body radius and depth over the window (all relative to the cable length l).
-It is NaN until the leg has been steady for a full window.  A leg run "until converged" ends at
-the first block end where the measure is below ``tol``.
+A leg run "until converged" ends at the first block end where its measure (the distance to its
+discrete steady state over the last window, in the vehicle frame: lumped/convergence.py) is
+below ``tol``.  Blocks are stepped in batches (BATCH_SAMPLES, BATCH_SECONDS), each block by
+its own stepper call, then decided block by block; a decision that changes how the run goes
+on voids the blocks stepped after it (docs/internals.md "Blocks and batches").
 
-Exact restart: times are ``t_origin + step * dt`` with an integer step; blocks end at multiples
-of a fixed block length in steps, and convergence is decided only there, so a run restarted from
-a checkpoint written at a block end continues bit for bit like the uninterrupted run.  A block
-(its steps, its samples handed to the sinks, the convergence decision at its end) is one piece:
-Ctrl-C or SIGTERM is held to its end (towline/signals.py), so whatever stops a run (Ctrl-C,
-SIGTERM, max_time, a blow-up: then the last good state) leaves a checkpoint that continues
-exactly.  The file layout and its checks are in lumped/checkpoint.py.
+Exact restart: times are ``t_origin + step * dt`` with an integer step and convergence is
+decided only at block ends (lumped/timegrid.py), so a run restarted from a checkpoint written
+at a block end continues bit for bit like the uninterrupted run.  A batch of blocks (their
+steps, their samples handed to the sinks, the decisions at their ends) is one piece: Ctrl-C or
+SIGTERM is held to its end (towline/signals.py), so whatever stops a run (Ctrl-C, SIGTERM,
+max_time, a blow-up: then the last good state) leaves a checkpoint that continues exactly.
 """
 
 from __future__ import annotations

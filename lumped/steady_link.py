@@ -73,8 +73,7 @@ def rigid_velocities(r: np.ndarray, path: Path, t: float) -> np.ndarray:
         return np.repeat(vs[None, 3:6], r.shape[0], axis=0)
     om = path.speed_at(t) * k
     h = vs[9]
-    port = np.array([-math.sin(h), 0.0, -math.cos(h)])
-    c = vs[0:3] + port / k
+    c = vs[0:3] - frames.starboard(h) / k  # the turn's centre
     d = r - c
     v = np.zeros_like(r)
     v[:, 0] = om * d[:, 2]

@@ -388,6 +388,8 @@ def critical_angle(ctx):
     pr = sol_p.profile(np.linspace(0, cp.length, 301))
     ax.plot(pr.s, np.degrees(pr.phi), "g-", label="steady, Fig. 5 cable, sphere, 6 kn")
     ax.axhline(math.degrees(phic_p), color="g", ls=":", label="phi_c (root of the force law)")
+    from towline.lumped.frames import forward
+
     from .lumped_api import run_turn
 
     raw_l = preset("whoi-towed", tow={"speed": 3.07, "current": 0.0},
@@ -397,7 +399,7 @@ def critical_angle(ctx):
     d = res.r[-1] - res.r[-2]
     # angle between the top segment and the flow (the vehicle moves along its heading)
     vs = sim.path.state(res.t)
-    fwd = np.array([math.cos(vs[9]), 0.0, -math.sin(vs[9])])
+    fwd = forward(vs[9])
     phil = math.acos(abs(float(d @ fwd)) / float(np.linalg.norm(d)))
     eps = res.tension[-1] / cb.EA
     phic_e = A.critical_angle(w, lambda vn: (1 + eps) * 0.5 * fl.density * cb.diameter

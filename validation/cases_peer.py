@@ -214,6 +214,7 @@ def turn_comparison(n: int, *, turn_time: float, exit_time: float, spin_up: floa
     path, positions exact at each step end, lumped/path.py).  Tolerances: turn_peer_moordyn
     (tol = e_ours + e_MD + T_max / EA, + 10 step_tol for the implicit stepper)."""
     from towline.lumped.equilibrium import equilibrium
+    from towline.lumped.frames import starboard
     from towline.lumped.model import LumpedOptions
     from towline.lumped.path import P_LEG, P_T0
     from towline.lumped.simulate import Simulation, top_tension_extrapolated
@@ -238,7 +239,7 @@ def turn_comparison(n: int, *, turn_time: float, exit_time: float, spin_up: floa
     vs = path.state(float(rows[-1, P_T0]))  # the steady arc's first moment
     k = 1.0 / R_TURN
     h = float(vs[9])
-    centre = vs[0:3] + np.array([-math.sin(h), 0.0, -math.cos(h)]) / k
+    centre = vs[0:3] - starboard(h) / k
     for st, (sm, rs) in sims.items():
         smp = rs.samples
         series[st] = _series(smp.t, smp.r, smp.vehicle_pos, smp.tension, centre)
