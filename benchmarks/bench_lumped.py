@@ -99,7 +99,7 @@ def our_sim(system, n, dt, t_end, out_dt=None):
     from towline.lumped.simulate import Simulation
 
     o = LumpedOptions(n_segments=n, dt=dt, output_interval=out_dt or dt, max_time=t_end,
-                      initial="hanging", damping_ratio=ZETA, stretch_limit=1.0)
+                      initial="hanging", damping_ratio=ZETA, stretch_limit=1.0, stepper="rk4")
     sim = Simulation(system, [Leg(kind="turn", radius=RADIUS, direction="port", duration=1e9)],
                      o, compare=False)
     sim.v[:-1] = 0.0  # hanging STILL, then towed impulsively (as MoorDyn's static IC start)
