@@ -1,5 +1,5 @@
 """What tightening the implicit step tolerance on a stalled leg costs and buys, side by side in
-one run (lumped/simulate.py Simulation._tighten_step_tol, docs/settled-verdict.md).
+one run (lumped/legs.py Itinerary.tighten_step_tol, docs/settled-verdict.md).
 
     .venv/bin/python benchmarks/bench_settle_tighten.py      # ~1 min on 2 shared cores
 
@@ -20,13 +20,14 @@ import time
 
 
 def run(tighten: bool):
+    from towline.lumped import legs as L
     from towline.lumped import simulate as S
     from towline.lumped.model import LumpedOptions
     from towline.scenario import build_system
     from towline.steady.cases import preset
 
-    floor = S.STEP_TOL_FLOOR
-    S.STEP_TOL_FLOOR = floor if tighten else 1.0
+    floor = L.STEP_TOL_FLOOR
+    L.STEP_TOL_FLOOR = floor if tighten else 1.0
     try:
         best, res = float("inf"), None
         for _ in range(2):
@@ -36,7 +37,7 @@ def run(tighten: bool):
             res = sim.run(keep_samples=False)
             best = min(best, time.perf_counter() - t0)
     finally:
-        S.STEP_TOL_FLOOR = floor
+        L.STEP_TOL_FLOOR = floor
     return res, best
 
 

@@ -320,7 +320,7 @@ def leg_metrics(t: np.ndarray, series: Mapping[str, np.ndarray], *, settled: boo
 def steady_reference(steady: Mapping[str, float] | None) -> dict[str, float]:
     """The quantities of :data:`KINDS` from a steady-state dict with the simulator's keys
     (body_radius, body_depth, top_tension, lag_angle, body_x (m forward), body_z (m to
-    starboard), lumped/simulate.py LegReport.steady)."""
+    starboard), lumped/legs.py LegReport.steady)."""
     if not steady:
         return {}
     out = {k: float(steady[k]) for k in ("body_radius", "body_depth", "top_tension",

@@ -113,7 +113,7 @@ class SampleBlock:
 @dataclass(frozen=True, kw_only=True)
 class RunStatus:
     """How a run ended.  reason: 'finished', 'converged', 'blowup', 'interrupted' or 'error'.
-    legs: the JSON-able report of each leg (lumped/simulate.py LegReport.to_dict: settled
+    legs: the JSON-able report of each leg (lumped/legs.py LegReport.to_dict: settled
     state, steady reference, transient metrics), when the run got that far."""
 
     reason: str
