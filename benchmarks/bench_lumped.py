@@ -13,9 +13,10 @@ Prints:
    Ca 0.5; sea water), started hanging still and towed impulsively round a 100 m port circle
    at 2 m/s.  At N = 20, 50, 100, 200, each code at its own largest stable step (same test
    for both: no NaN/runaway, peak tension <= 1.5 x that of a run at 1/50 of a segment period,
-   bisection to 2 %): wall seconds per simulated second (fastest of 3 runs, both codes;
-   ours: the whole Simulation.run incl. sampling every 0.1 s, MoorDyn: its Step calls
-   only), the speed ratio, ns per node per right-hand-side evaluation (ours alone: the
+   bisection to 2 %): wall seconds per simulated second (fastest of 3 runs, both codes, the
+   two codes' runs alternating so that both see the same load on a shared machine; ours: the
+   whole Simulation.run incl. sampling every 0.1 s, MoorDyn: its Step calls only), the speed
+   ratio, ns per node per right-hand-side evaluation (ours alone: the
    right-hand side run_block uses, in a loop, as run_block runs it; "in-step" for both: wall
    per step / nodes / evaluations per step, RK4: 4, RK2: 2), and each code's accuracy at that
    step against its own fine-step reference (max node position error after T_ACC s,
@@ -162,15 +163,25 @@ def bench_n(n, t_speed, quick):
     period = segment_period(case, n)
     path = path_fn()
     row = {"N": n, "period": period}
-    # --- ours
+    # each code's largest stable step, then the timing runs of the two codes alternating (the
+    # machine is shared: both see the same load), the fastest of REPEAT runs of each
     dt_o = our_largest_stable_dt(system, n, period)
     row["dt_ours"] = dt_o
-    best = math.inf
-    for _ in range(REPEAT):  # the machine is shared: the fastest of REPEAT runs
+    dt_m = largest_stable_dt(case, n, vehicle_path=path, t_end=T_STAB, rel_tol=0.02)
+    row["dt_md"] = dt_m
+    out_m = dt_m * max(1, round(0.1 / dt_m))
+    tm = out_m * max(1, round(t_speed / out_m))
+    best = best_m = math.inf
+    for _ in range(REPEAT):
         sim = our_sim(system, n, dt_o, t_speed, out_dt=max(dt_o, 0.1))
         res = sim.run(keep_samples=False)
         best = min(best, res.wall_seconds)
+        m = run_moordyn(case, n_segments=n, dt=dt_m, t_end=tm, vehicle_path=path,
+                        output_dt=out_m)
+        best_m = min(best_m, m.wall_time)
     row["wall_ours"] = best / res.t
+    row["wall_md"] = best_m / tm
+    row["ns_step_md"] = best_m / m.steps / (n + 1) / 2 * 1e9
     # ns per node per RHS (pure kernel, in a loop): the right-hand side run_block uses (the
     # structure-of-arrays one up to K.MAX_SOA_SEGMENTS segments)
     acc = np.zeros_like(sim.r)
@@ -204,18 +215,7 @@ def bench_n(n, t_speed, quick):
     fine = _steps_dt(period / 200.0, T_ACC)
     b = our_sim(system, n, fine, T_ACC).run(keep_samples=False)
     row["err_ours"] = float(np.max(np.linalg.norm(a.r - b.r, axis=1))) / case.length
-    # --- MoorDyn (RK2, its default)
-    dt_m = largest_stable_dt(case, n, vehicle_path=path, t_end=T_STAB, rel_tol=0.02)
-    row["dt_md"] = dt_m
-    out_m = dt_m * max(1, round(0.1 / dt_m))
-    tm = out_m * max(1, round(t_speed / out_m))
-    best_m = math.inf
-    for _ in range(REPEAT):
-        m = run_moordyn(case, n_segments=n, dt=dt_m, t_end=tm, vehicle_path=path,
-                        output_dt=out_m)
-        best_m = min(best_m, m.wall_time)
-    row["wall_md"] = best_m / tm
-    row["ns_step_md"] = best_m / m.steps / (n + 1) / 2 * 1e9
+    # --- MoorDyn's accuracy (RK2, its default)
     d2 = _steps_dt(dt_m, T_ACC)
     ma = run_moordyn(case, n_segments=n, dt=d2, t_end=T_ACC, vehicle_path=path, output_dt=T_ACC)
     f2 = _steps_dt(period / 200.0, T_ACC)
