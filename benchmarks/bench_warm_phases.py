@@ -50,9 +50,11 @@ PHASES = {
         ("towline.lumped.convergence", "Tracker.add_rows"),
         ("towline.lumped.convergence", "Tracker.evaluate"),
         ("towline.lumped.simulate", "Simulation._decide_block_end"),
+        ("towline.lumped.convergence", "Tracker.verdict"),
         ("towline.lumped.convergence", "Tracker.classify"),
         ("towline.lumped.series", "Traces.add"),
-        ("towline.lumped.simulate", "Simulation._leg_metrics"),
+        ("towline.lumped.simulate", "Simulation._leg_metrics"),  # an install before legs.py
+        ("towline.lumped.legs", "Itinerary.finish"),
         ("towline.logs.mcap_sink", "McapSink.close"),
         ("towline.logs.rerun_sink", "RerunSink.close"),
     ],
