@@ -56,7 +56,7 @@ from . import frames
 from . import kernel as K
 from .checkpoint import CHECKPOINT_VERSION, read_checkpoint, write_checkpoint
 from .convergence import Reference, Tracker, distances, history_stride, settle
-from .legs import Itinerary, LegReport
+from .legs import STEP_TOL_FLOOR, Itinerary, LegReport
 from .metrics import parse_band
 from .model import DEFAULT_MAX_TIME, LumpedOptions, discretize, hanging_lengths
 from .packing import node_arc_lengths
@@ -282,8 +282,12 @@ class Simulation:
     def step_tol(self) -> float:
         """The implicit stepper's local error tolerance in use: min(step_tol, tol / 10), so
         the stepper's own error (which varies with the step size) stays well below the
-        convergence tolerance and cannot keep a leg from converging."""
-        return min(self.options.step_tol, 0.1 * self.options.tol)
+        convergence tolerance and cannot keep a leg from converging; tol / 10 no smaller
+        than STEP_TOL_FLOOR (lumped/legs.py), the tightest a stalled leg tightens to: a tiny
+        --tol (1e-30: a run that never converges) asked 1e-31 of the length, below round-off,
+        and Newton failed at every step size at t = 0.  An explicit step_tol below the floor
+        is kept."""
+        return min(self.options.step_tol, max(0.1 * self.options.tol, STEP_TOL_FLOOR))
 
     # -- the time grid (lumped/timegrid.py TimeGrid) and the legs (lumped/legs.py Itinerary)
     @property
