@@ -68,6 +68,9 @@ STEPPERS = _steppers.KEYS  # the registry's keys (lumped/steppers)
 # findings fail); RK4 stays as `--stepper rk4`, the explicit reference.
 DEFAULT_STEPPER = "implicit"
 DEFAULT_STEP_TOL = 1.0e-5  # implicit stepper: local error per step, fraction of cable length
+# the smallest step tolerance: 1e-15 of the length is round-off (the positions' last bits) and
+# the stepper's Newton then fails at every step size (a blow-up at t = 0); 1e-13 still runs
+MIN_STEP_TOL = 1.0e-12
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -142,6 +145,10 @@ class LumpedOptions:
         pos("lumped.max_time", self.max_time)
         pos("lumped.stretch_limit", self.stretch_limit)
         pos("lumped.step_tol", self.step_tol, maximum=0.1)
+        if self.step_tol < MIN_STEP_TOL:
+            raise InputError("lumped.step_tol", self.step_tol,
+                             f"a fraction of the length from {MIN_STEP_TOL:g} (below: round-off)"
+                             " to 0.1")
         parse_band(self.settle_band, "lumped.settle_band")
         if self.dt is not None and self.dt > self.output_interval:
             # RK4 would take no step at all between samples (issue 14 item 9)

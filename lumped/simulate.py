@@ -56,9 +56,9 @@ from . import frames
 from . import kernel as K
 from .checkpoint import CHECKPOINT_VERSION, read_checkpoint, write_checkpoint
 from .convergence import Reference, Tracker, distances, history_stride, settle
-from .legs import STEP_TOL_FLOOR, Itinerary, LegReport
+from .legs import Itinerary, LegReport
 from .metrics import parse_band
-from .model import DEFAULT_MAX_TIME, LumpedOptions, discretize, hanging_lengths
+from .model import DEFAULT_MAX_TIME, MIN_STEP_TOL, LumpedOptions, discretize, hanging_lengths
 from .packing import node_arc_lengths
 from .path import Leg, Path, default_legs, path_eval
 from . import steppers
@@ -283,11 +283,10 @@ class Simulation:
         """The implicit stepper's local error tolerance in use: min(step_tol, tol / 10), so
         the stepper's own error (which varies with the step size) stays well below the
         convergence tolerance and cannot keep a leg from converging; tol / 10 no smaller
-        than STEP_TOL_FLOOR (lumped/legs.py), the tightest a stalled leg tightens to: a tiny
-        --tol (1e-30: a run that never converges) asked 1e-31 of the length, below round-off,
-        and Newton failed at every step size at t = 0.  An explicit step_tol below the floor
-        is kept."""
-        return min(self.options.step_tol, max(0.1 * self.options.tol, STEP_TOL_FLOOR))
+        than lumped/model.py MIN_STEP_TOL: a tiny --tol (1e-30: a run that never converges)
+        asked 1e-31 of the length, below round-off, and Newton failed at every step size at
+        t = 0."""
+        return min(self.options.step_tol, max(0.1 * self.options.tol, MIN_STEP_TOL))
 
     # -- the time grid (lumped/timegrid.py TimeGrid) and the legs (lumped/legs.py Itinerary)
     @property

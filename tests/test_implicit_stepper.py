@@ -84,17 +84,21 @@ def test_robust_at_user_tolerances(entry, entry600, tol):
 
 def test_a_tolerance_that_never_converges_does_not_ask_below_round_off(tmp_path):
     """--tol 1e-30 (a run meant to go to --max-time) with the implicit stepper: the step
-    tolerance in use stops at STEP_TOL_FLOOR instead of 1e-31 of the length, at which Newton
-    failed at every step size at t = 0 (a blow-up); an explicit --step-tol is kept."""
-    from towline.lumped.legs import STEP_TOL_FLOOR
+    tolerance in use stops at MIN_STEP_TOL (1e-12) instead of 1e-31 of the length, at which
+    Newton failed at every step size at t = 0 (a blow-up); an explicit --step-tol above it is
+    kept, one below it refused."""
+    from towline.errors import InputError
+    from towline.lumped.model import MIN_STEP_TOL
 
     system = build_system(preset("fig5")).system
     sim = Simulation(system, options=LumpedOptions(n_segments=8, stepper="implicit",
                                                    tol=1e-30, max_time=120.0))
-    assert sim.step_tol == STEP_TOL_FLOOR
+    assert sim.step_tol == MIN_STEP_TOL
     res = sim.run([])
     assert res.status.reason == "finished", res.status.message
     assert "reached max_time" in res.status.message
     tight = Simulation(system, options=LumpedOptions(n_segments=8, stepper="implicit",
-                                                     tol=1e-30, step_tol=1e-9))
-    assert tight.step_tol == 1e-9
+                                                     step_tol=1e-11))
+    assert tight.step_tol == 1e-11  # min(step_tol, tol / 10) as before
+    with pytest.raises(InputError, match="lumped.step_tol"):
+        LumpedOptions(n_segments=8, stepper="implicit", step_tol=1e-15)
