@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from towline.errors import EXIT_IO, EXIT_NOT_SETTLED, EXIT_SIGINT, EXIT_SIGTERM, InputError
-from towline.lumped.grading import SHARES as GRADING_SHARES
+from towline.lumped.grading import DRAG_POINTS, SHARES as GRADING_SHARES
 from towline.lumped.steppers import KEYS as STEPPER_KEYS
 from towline.outputs import check_output_file, claim_free, release_claim, write_text
 
@@ -44,6 +44,11 @@ def register(subparsers) -> None:
                         "steady straight tow bends sharply, near a heavy body) or mild (a "
                         "tenth of them: the straight tow's bend resolved, the turn's error as "
                         "uniform's)")
+    g.add_argument("--drag-point", dest="drag_point", choices=DRAG_POINTS,
+                   help="where a segment's drag is evaluated: chord (the mean of its two "
+                        "nodes' velocities; default) or arc (its arc midpoint, a cubic through "
+                        "four nodes: the turn's lumping error about 6x smaller at the same N; "
+                        "docs/sections.md)")
     g.add_argument("--stepper", choices=STEPPER_KEYS,
                    help="time stepper: implicit (TR-BDF2 with error control: the steps follow "
                         "the motion; default) or rk4 (the explicit reference: a fixed step at "
@@ -330,6 +335,8 @@ def _opt_overrides(args) -> dict[str, Any]:
         over["stepper"] = args.stepper
     if args.grading is not None:
         over["grading"] = args.grading
+    if getattr(args, "drag_point", None) is not None:
+        over["drag_point"] = args.drag_point
     return over
 
 

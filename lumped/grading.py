@@ -40,6 +40,9 @@ import numpy as np
 
 #: a, the share of the nodes that follow the straight tow's bend, per lumped.grading
 SHARES = {"bend": 0.5, "mild": 0.1}
+#: lumped.drag_point: where a segment's drag is evaluated, its chord midpoint (the default)
+#: or its arc midpoint (lumped/packing.py drag_stencil)
+DRAG_POINTS = ("chord", "arc")
 BEND_SHARE = SHARES["bend"]
 N_GRID = 4001
 

@@ -338,10 +338,17 @@ def soft_jacobians(r, v, prm, psoft, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, w
     the analytic tension blocks at the current state and applies M^-1 (cheap, O(N), so a
     stepper refreshes it every step and keeps the soft part, which changes slowly).
 
+    Colors: 3 (nodes i = c mod 3 perturbed together: node i's loads reach nodes i-1..i+1);
+    with the arc drag point (packing I_ARC) 5, since its stencil reaches nodes i-2..i+2:
+    the tridiagonal part is then exact and the couplings to i +- 2 (1/16 of the drag's for
+    equal segments, none of the tension's) are left out of the Newton matrix: Newton
+    converges on the same residual, at 15 instead of 9 rhs per matrix.
+
     rigid: velocities follow the positions rigidly (v_i = Omega J x (r_i - c), so d v_i / d r_i
     = Omega [J x]): A_r is then the total derivative used by the steady state and the
     turning-frame linearization.  r, v are restored on exit."""
     n = r.shape[0] - 1
+    ncol = 3 if prm[P.I_ARC] == 0.0 else 5
     l0 = prm[P.I_LREF]
     acc = np.empty_like(r)
     accs = np.empty_like(r)
@@ -362,9 +369,9 @@ def soft_jacobians(r, v, prm, psoft, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, w
             for b in range(3):
                 q0[i, a] += m0[i, a, b] * (accs[i, b] - acc0[i, b])
     # --- soft part of A_r by colored differences of Q
-    for color in range(3):
+    for color in range(ncol):
         for k in range(3):
-            for i in range(color, n, 3):
+            for i in range(color, n, ncol):
                 xs[i] = r[i, k]
                 tmp = r[i, k] + 1e-7 * l0 + 1e-9 * abs(r[i, k])
                 hs[i] = tmp - r[i, k]
@@ -379,7 +386,7 @@ def soft_jacobians(r, v, prm, psoft, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, w
                         v[i, 0] += omega * hs[i]
             rhs(r, v, psoft, acc, ten)
             mass_blocks(r, prm, m1)
-            for i in range(color, n, 3):
+            for i in range(color, n, ncol):
                 r[i, k] = xs[i]
                 if rigid:
                     for a in range(3):
@@ -399,15 +406,15 @@ def soft_jacobians(r, v, prm, psoft, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, w
                             lo_r[j, a, k] = dq
     # --- soft part of A_v (M does not depend on v): colored differences of acc_soft
     if with_v:
-        for color in range(3):
+        for color in range(ncol):
             for k in range(3):
-                for i in range(color, n, 3):
+                for i in range(color, n, ncol):
                     xs[i] = v[i, k]
                     tmp = v[i, k] + 1e-7 * (abs(v[i, k]) + 1.0)
                     hs[i] = tmp - v[i, k]
                     v[i, k] = tmp
                 rhs(r, v, psoft, acc, ten)
-                for i in range(color, n, 3):
+                for i in range(color, n, ncol):
                     v[i, k] = xs[i]
                     ih = 1.0 / hs[i]
                     for j in range(max(0, i - 1), min(n, i + 2)):
@@ -865,7 +872,7 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
             soft_jacobians(r, v, prm, psoft, acc0, s_lo_r, s_di_r, s_up_r, s_lo_v, s_di_v,
                            s_up_v, True, False, 0.0)
             ist[S_NJAC] += 1
-            ist[S_NRHS] += 19
+            ist[S_NRHS] += 1 + 6 * (3 if prm[P.I_ARC] == 0.0 else 5)  # soft_jacobians
             have_jac = True
             fresh = True
         dh = D_TR * hs

@@ -57,10 +57,11 @@ from towline.steady.current import flow_at
 from towline.steady.forces import (axial_tension, body_drag, body_lift, normal_drag, side_force,
                                    tangential_drag)
 
-from .packing import (B_CDA, B_CLA, B_DREF, B_LAW, B_NODE, B_W, G_CD, G_CDLAW, G_CL, G_CT,
-                      G_CTLAW, G_D, G_EA, G_HMA, G_HW, G_IL0, G_KN, G_KS, G_KT, G_LAY, I_CURX,
-                      I_CURY, I_CURZ, I_L0DOT, I_MDOT, I_MU, I_NBODY, I_NCUR, I_NSEG,
-                      I_RHO, I_SIMPLE, I_STRETCH, N_E1, N_E2, N_IA, body, cur_table, node, seg)
+from .packing import (B_CDA, B_CLA, B_DREF, B_LAW, B_NODE, B_W, G_A0, G_A1, G_A2, G_A3, G_CD,
+                      G_CDLAW, G_CL, G_CT, G_CTLAW, G_D, G_EA, G_HMA, G_HW, G_IL0, G_KN, G_KS,
+                      G_KT, G_LAY, I_ARC, I_CURX, I_CURY, I_CURZ, I_L0DOT, I_MDOT, I_MU,
+                      I_NBODY, I_NCUR, I_NSEG, I_RHO, I_SIMPLE, I_STRETCH, N_E1, N_E2, N_IA,
+                      body, cur_table, node, seg)
 from .path import vehicle_state
 from . import winch as WI
 
@@ -89,6 +90,44 @@ def profile_arg(prm):
     return None if prm[I_NCUR] == 0.0 else prm
 
 
+def arc_arg(prm):
+    """The ``arc`` argument of the kernels for prm: None (drag at the chord midpoint) or prm
+    (at the arc midpoint, packing I_ARC)."""
+    return None if prm[I_ARC] == 0.0 else prm
+
+
+@njit(inline="always")
+def _arc_point(prm, r, v, n, j):
+    """Velocity (m/s) and height y (m) of segment j's arc midpoint: packing G_A0..G_A3's
+    weights on nodes j-1, j, j+1, j+2 (packing.drag_stencil; an index beyond the line's ends
+    is clamped, its weight is 0)."""
+    w0 = prm[seg(n, G_A0) + j]
+    w1 = prm[seg(n, G_A1) + j]
+    w2 = prm[seg(n, G_A2) + j]
+    w3 = prm[seg(n, G_A3) + j]
+    jm = j - 1 if j > 0 else 0
+    jp = j + 2 if j + 2 <= n else n
+    return ((w0 * v[jm, 0] + w1 * v[j, 0]) + (w2 * v[j + 1, 0] + w3 * v[jp, 0]),
+            (w0 * v[jm, 1] + w1 * v[j, 1]) + (w2 * v[j + 1, 1] + w3 * v[jp, 1]),
+            (w0 * v[jm, 2] + w1 * v[j, 2]) + (w2 * v[j + 1, 2] + w3 * v[jp, 2]),
+            (w0 * r[jm, 1] + w1 * r[j, 1]) + (w2 * r[j + 1, 1] + w3 * r[jp, 1]))
+
+
+@njit(inline="always")
+def _drag_point(arc, r, v, n, j):
+    """Velocity (m/s) and height y (m) at which segment j's drag is evaluated (and the
+    current looked up): its chord midpoint, (v_j + v_{j+1}) / 2 and (y_j + y_{j+1}) / 2,
+    when arc is None (compiled away) or prm[I_ARC] is 0; else its arc midpoint
+    (_arc_point)."""
+    if arc is None:
+        return (0.5 * (v[j, 0] + v[j + 1, 0]), 0.5 * (v[j, 1] + v[j + 1, 1]),
+                0.5 * (v[j, 2] + v[j + 1, 2]), 0.5 * (r[j, 1] + r[j + 1, 1]))
+    if arc[I_ARC] == 0.0:
+        return (0.5 * (v[j, 0] + v[j + 1, 0]), 0.5 * (v[j, 1] + v[j + 1, 1]),
+                0.5 * (v[j, 2] + v[j + 1, 2]), 0.5 * (r[j, 1] + r[j + 1, 1]))
+    return _arc_point(arc, r, v, n, j)
+
+
 @njit(inline="always")
 def _flow(profile_prm, y, cx, cy, cz):
     """The current (m/s, inertial) at height y (m; depth -y): the uniform (cx, cy, cz) when
@@ -106,11 +145,14 @@ def _flow(profile_prm, y, cx, cy, cz):
 
 # ----------------------------------------------------------------------------- the RHS, once
 @njit(inline="always", error_model="numpy")
-def _seg_geom(x0, y0, z0, x1, y1, z1, vx0, vy0, vz0, vx1, vy1, vz1, il0, ea, cl, cx, cy, cz):
+def _seg_geom(x0, y0, z0, x1, y1, z1, vx0, vy0, vz0, vx1, vy1, vz1, mx, my, mz, il0, ea, cl,
+              cx, cy, cz):
     """Segment from node positions (m) and velocities (m/s): stretched length L (m), unit
     tangent tau, strain eps (-), tension (N, axial_tension), the relative flow
-    u = (v_j + v_{j+1})/2 - current, its tangential part V_t (m/s, signed) and normal part
-    V_perp = u - V_t tau (m/s, vector), Eq. (21).  il0: 1/L0 (1/m); ea: N; cl: c_int/L0."""
+    u = m - current at the drag point's velocity m (m/s: the chord midpoint's
+    (v_j + v_{j+1})/2, or the arc midpoint's, _drag_point), its tangential part V_t (m/s,
+    signed) and normal part V_perp = u - V_t tau (m/s, vector), Eq. (21).  il0: 1/L0 (1/m);
+    ea: N; cl: c_int/L0."""
     dx = x1 - x0
     dy = y1 - y0
     dz = z1 - z0
@@ -122,9 +164,9 @@ def _seg_geom(x0, y0, z0, x1, y1, z1, vx0, vy0, vz0, vx1, vy1, vz1, il0, ea, cl,
     eps = L * il0 - 1.0
     ldot = tx * (vx1 - vx0) + ty * (vy1 - vy0) + tz * (vz1 - vz0)
     ten = axial_tension(eps, ldot, ea, cl)
-    ux = 0.5 * (vx0 + vx1) - cx
-    uy = 0.5 * (vy0 + vy1) - cy
-    uz = 0.5 * (vz0 + vz1) - cz
+    ux = mx - cx
+    uy = my - cy
+    uz = mz - cz
     vt = ux * tx + uy * ty + uz * tz
     px = ux - vt * tx
     py = uy - vt * ty
@@ -219,10 +261,11 @@ def _top_tension(L, tx, ty, tz, eps, vx0, vy0, vz0, vx1, vy1, vz1, prm, nseg, l0
 
 
 @njit(error_model="numpy")
-def _rhs(r, v, prm, acc, tension, general, profile=None):
+def _rhs(r, v, prm, acc, tension, general, profile=None, arc=None):
     """rhs on (N+1, 3) arrays, one pass over the segments (after segment j node j has all
     its loads and is solved).  acc doubles as the point loads' scratch (no allocation).
-    profile: None (uniform current) or prm (the current at each depth, _flow)."""
+    profile: None (uniform current) or prm (the current at each depth, _flow).  arc: None
+    (drag at each segment's chord midpoint) or prm (where packing I_ARC says, _drag_point)."""
     nseg = r.shape[0] - 1
     rho = prm[I_RHO]
     mu = prm[I_MU]
@@ -258,10 +301,11 @@ def _rhs(r, v, prm, acc, tension, general, profile=None):
     t1z = 0.0
     h1 = 0.0
     for j in range(nseg):
-        fx, fy, fz = _flow(profile, 0.5 * (r[j, 1] + r[j + 1, 1]), cx, cy, cz)
+        mx, my, mz, yd = _drag_point(arc, r, v, nseg, j)
+        fx, fy, fz = _flow(profile, yd, cx, cy, cz)
         L, tx, ty, tz, eps, ten, ux, uy, uz, vt, px, py, pz = _seg_geom(
             r[j, 0], r[j, 1], r[j, 2], r[j + 1, 0], r[j + 1, 1], r[j + 1, 2],
-            v[j, 0], v[j, 1], v[j, 2], v[j + 1, 0], v[j + 1, 1], v[j + 1, 2],
+            v[j, 0], v[j, 1], v[j, 2], v[j + 1, 0], v[j + 1, 1], v[j + 1, 2], mx, my, mz,
             prm[seg(nseg, G_IL0) + j], prm[seg(nseg, G_EA) + j], prm[seg(nseg, G_CL) + j],
             fx, fy, fz)
         if j == nseg - 1 and l0dot != 0.0:  # the winch's top segment (lumped/winch.py)
@@ -303,8 +347,10 @@ def rhs(r, v, prm, acc, tension):
     cost is in the Jacobians and the linear algebra, not here).  RK4 chooses the
     constant-coefficient specialization in Python (law_arg); tensions() uses this one (the
     tensions do not depend on the laws).  The current: prm's
-    profile if it has one (a run-time test on I_NCUR; uniform: the header's, as before)."""
-    return _rhs(r, v, prm, acc, tension, prm, prm)
+    profile if it has one (a run-time test on I_NCUR; uniform: the header's, as before).  The
+    drag point likewise (a run-time test on I_ARC: the chord midpoint's numbers are today's
+    bit for bit; RK4 compiles the chord or the arc in, arc_arg)."""
+    return _rhs(r, v, prm, acc, tension, prm, prm, prm)
 
 
 # ----------------------------------------------------------------------------- SoA path
@@ -327,8 +373,10 @@ MAX_SOA_SEGMENTS = S - 1
 # then k_v), accelerations A, segment work W (tension, strain, tangent, half drag - weight),
 # the general laws' rows W_VT .. W_CS, the line's properties P (per segment: 1/L0, EA,
 # c_int/L0, half wet weight, half added mass, constant-law K_N, K_T; per node: 1/a, a - h1, a - h2), the
-# point loads F (per node; zero where there is no point body) and, with a current profile, the
-# current at each segment's midpoint C (m/s, _currents_soa; unused for a uniform current)
+# point loads F (per node; zero where there is no point body), with a current profile the
+# current at each segment's drag point C (m/s, _currents_soa; unused for a uniform current)
+# and, with the arc drag point (arc_arg), each segment's drag-point velocity (m/s) and height
+# (m) U (_arc_points_soa) from the stencil weights P_A (packing G_A0..G_A3; unused for chord)
 X_RX, X_RY, X_RZ, X_VX, X_VY, X_VZ = (k * S for k in range(6))
 Y_RX, Y_RY, Y_RZ, Y_VX, Y_VY, Y_VZ = (k * S for k in range(6, 12))
 K_RX, K_RY, K_RZ, K_VX, K_VY, K_VZ = (k * S for k in range(12, 18))
@@ -339,7 +387,9 @@ P_IL0, P_EA, P_CL, P_HW, P_HMA, P_KN, P_KT = (k * S for k in range(35, 42))
 P_IA, P_E1, P_E2 = (k * S for k in range(42, 45))
 F_X, F_Y, F_Z = (k * S for k in range(45, 48))
 C_X, C_Y, C_Z = (k * S for k in range(48, 51))
-N_ROWS = 51
+U_X, U_Y, U_Z, U_H = (k * S for k in range(51, 55))
+P_A0, P_A1, P_A2, P_A3 = (k * S for k in range(55, 59))
+N_ROWS = 59
 #: prm's per-segment fields copied into the P rows (in that order), then the node constants
 _P_FIELDS = (G_IL0, G_EA, G_CL, G_HW, G_HMA, G_KN, G_KT)
 _N_FIELDS = (N_IA, N_E1, N_E2)
@@ -358,25 +408,76 @@ def _load_params_soa(nseg, B, prm):
             B[P_IA + k * S + j] = prm[o + j]
 
 
+@njit(inline="always")
+def _drag_point_soa(arc, B, j):
+    """_drag_point of segment j of the stage state Y: the chord midpoint for arc None
+    (compiled away), else the U rows (_arc_points_soa)."""
+    if arc is None:
+        return (0.5 * (B[Y_VX + j] + B[Y_VX + j + 1]), 0.5 * (B[Y_VY + j] + B[Y_VY + j + 1]),
+                0.5 * (B[Y_VZ + j] + B[Y_VZ + j + 1]), 0.5 * (B[Y_RY + j] + B[Y_RY + j + 1]))
+    return B[U_X + j], B[U_Y + j], B[U_Z + j], B[U_H + j]
+
+
 @njit(inline="always", error_model="numpy")
-def _seg_geom_soa(B, j, cx, cy, cz):
-    """_seg_geom of segment j of the stage state Y, in the current (cx, cy, cz) (m/s)."""
+def _seg_geom_soa(B, j, cx, cy, cz, arc=None):
+    """_seg_geom of segment j of the stage state Y, in the current (cx, cy, cz) (m/s), with
+    its drag point's velocity (_drag_point_soa)."""
+    mx, my, mz, _ = _drag_point_soa(arc, B, j)
     return _seg_geom(B[Y_RX + j], B[Y_RY + j], B[Y_RZ + j], B[Y_RX + j + 1], B[Y_RY + j + 1],
                      B[Y_RZ + j + 1], B[Y_VX + j], B[Y_VY + j], B[Y_VZ + j], B[Y_VX + j + 1],
-                     B[Y_VY + j + 1], B[Y_VZ + j + 1], B[P_IL0 + j], B[P_EA + j], B[P_CL + j],
-                     cx, cy, cz)
+                     B[Y_VY + j + 1], B[Y_VZ + j + 1], mx, my, mz, B[P_IL0 + j], B[P_EA + j],
+                     B[P_CL + j], cx, cy, cz)
 
 
 @njit
-def _currents_soa(nseg, B, prm):
-    """A current profile (prm's table) at each segment's midpoint depth of the stage state Y
-    into the C rows (a scalar pass: the table lookup branches), so that the segment passes
+def _load_arc_soa(nseg, B, prm):
+    """The drag-point stencil's weights (packing G_A0..G_A3) from prm into the P_A rows."""
+    for k in range(4):
+        o = seg(nseg, G_A0 + k)
+        for j in range(nseg):
+            B[P_A0 + k * S + j] = prm[o + j]
+
+
+@njit(inline="always", error_model="numpy")
+def _arc_point_soa(B, j, jm, jp):
+    """Segment j's arc midpoint velocity and height into the U rows (nodes jm, j, j+1, jp)."""
+    w0 = B[P_A0 + j]
+    w1 = B[P_A1 + j]
+    w2 = B[P_A2 + j]
+    w3 = B[P_A3 + j]
+    B[U_X + j] = (w0 * B[Y_VX + jm] + w1 * B[Y_VX + j]) + (w2 * B[Y_VX + j + 1]
+                                                          + w3 * B[Y_VX + jp])
+    B[U_Y + j] = (w0 * B[Y_VY + jm] + w1 * B[Y_VY + j]) + (w2 * B[Y_VY + j + 1]
+                                                          + w3 * B[Y_VY + jp])
+    B[U_Z + j] = (w0 * B[Y_VZ + jm] + w1 * B[Y_VZ + j]) + (w2 * B[Y_VZ + j + 1]
+                                                          + w3 * B[Y_VZ + jp])
+    B[U_H + j] = (w0 * B[Y_RY + jm] + w1 * B[Y_RY + j]) + (w2 * B[Y_RY + j + 1]
+                                                          + w3 * B[Y_RY + jp])
+
+
+@njit(error_model="numpy")
+def _arc_points_soa(nseg, B):
+    """Every segment's arc midpoint (_arc_point's numbers) of the stage state Y into the U
+    rows: the inner segments in one vectorized loop, the two end ones with their indices
+    clamped at the line's ends (weight 0 there)."""
+    for j in range(1, nseg - 1):
+        _arc_point_soa(B, j, j - 1, j + 2)
+    _arc_point_soa(B, 0, 0, min(2, nseg))
+    if nseg > 1:
+        _arc_point_soa(B, nseg - 1, nseg - 2, nseg)
+
+
+@njit
+def _currents_soa(nseg, B, prm, arc=None):
+    """A current profile (prm's table) at each segment's drag point depth of the stage state
+    Y into the C rows (a scalar pass: the table lookup branches), so that the segment passes
     after it read rows and stay vectorized."""
     cx = prm[I_CURX]
     cy = prm[I_CURY]
     cz = prm[I_CURZ]
     for j in range(nseg):
-        fx, fy, fz = _flow(prm, 0.5 * (B[Y_RY + j] + B[Y_RY + j + 1]), cx, cy, cz)
+        _, _, _, yd = _drag_point_soa(arc, B, j)
+        fx, fy, fz = _flow(prm, yd, cx, cy, cz)
         B[C_X + j] = fx
         B[C_Y + j] = fy
         B[C_Z + j] = fz
@@ -392,17 +493,20 @@ def _seg_flow_soa(profile, B, j, cx, cy, cz):
 
 
 @njit(error_model="numpy")
-def _segments_soa(nseg, B, prm, profile=None):
+def _segments_soa(nseg, B, prm, profile=None, arc=None):
     """Constant coefficients: per segment j of the stage state Y into the W rows: tension T
-    (N), strain (-), unit tangent tau and H (N, _seg_h).  profile: as _rhs's."""
+    (N), strain (-), unit tangent tau and H (N, _seg_h).  profile, arc: as _rhs's."""
+    if arc is not None:
+        _arc_points_soa(nseg, B)
     if profile is not None:
-        _currents_soa(nseg, B, prm)
+        _currents_soa(nseg, B, prm, arc)
     cx = prm[I_CURX]
     cy = prm[I_CURY]
     cz = prm[I_CURZ]
     for j in range(nseg):
         fx, fy, fz = _seg_flow_soa(profile, B, j, cx, cy, cz)
-        L, tx, ty, tz, eps, ten, ux, uy, uz, vt, px, py, pz = _seg_geom_soa(B, j, fx, fy, fz)
+        L, tx, ty, tz, eps, ten, ux, uy, uz, vt, px, py, pz = _seg_geom_soa(B, j, fx, fy, fz,
+                                                                            arc)
         vn = math.sqrt(px * px + py * py + pz * pz)
         c_t, c_n, c_s = _seg_coeffs(L, vt, vn, B[P_KN + j], B[P_KT + j], prm, nseg, j, None)
         hx, hy, hz = _seg_h(c_t, c_n, c_s, tx, ty, tz, ux, uy, uz, px, py, pz, B[P_HW + j],
@@ -418,18 +522,21 @@ def _segments_soa(nseg, B, prm, profile=None):
 
 
 @njit(error_model="numpy")
-def _geometry_soa(nseg, B, prm, profile=None):
+def _geometry_soa(nseg, B, prm, profile=None, arc=None):
     """General laws, pass 1 (vectorized): tension, strain, tangent, stretched length L (m),
     V_t (signed) and V_n = |V_perp| (m/s), Eq. (21).  A profile: into the C rows first, read
-    again by _drag_soa."""
+    again by _drag_soa; the arc drag point: into the U rows first, likewise."""
+    if arc is not None:
+        _arc_points_soa(nseg, B)
     if profile is not None:
-        _currents_soa(nseg, B, prm)
+        _currents_soa(nseg, B, prm, arc)
     cx = prm[I_CURX]
     cy = prm[I_CURY]
     cz = prm[I_CURZ]
     for j in range(nseg):
         fx, fy, fz = _seg_flow_soa(profile, B, j, cx, cy, cz)
-        L, tx, ty, tz, eps, ten, ux, uy, uz, vt, px, py, pz = _seg_geom_soa(B, j, fx, fy, fz)
+        L, tx, ty, tz, eps, ten, ux, uy, uz, vt, px, py, pz = _seg_geom_soa(B, j, fx, fy, fz,
+                                                                            arc)
         B[W_TEN + j] = ten
         B[W_EPS + j] = eps
         B[W_TX + j] = tx
@@ -453,7 +560,7 @@ def _laws_soa(nseg, B, prm):
 
 
 @njit(error_model="numpy")
-def _drag_soa(nseg, B, prm, profile=None):
+def _drag_soa(nseg, B, prm, profile=None, arc=None):
     """General laws, pass 3 (vectorized): H per segment (_seg_h) into the W_H rows."""
     cx = prm[I_CURX]
     cy = prm[I_CURY]
@@ -463,9 +570,10 @@ def _drag_soa(nseg, B, prm, profile=None):
         tx = B[W_TX + j]
         ty = B[W_TY + j]
         tz = B[W_TZ + j]
-        ux = 0.5 * (B[Y_VX + j] + B[Y_VX + j + 1]) - fx
-        uy = 0.5 * (B[Y_VY + j] + B[Y_VY + j + 1]) - fy
-        uz = 0.5 * (B[Y_VZ + j] + B[Y_VZ + j + 1]) - fz
+        mx, my, mz, _ = _drag_point_soa(arc, B, j)
+        ux = mx - fx
+        uy = my - fy
+        uz = mz - fz
         vt = B[W_VT + j]
         hx, hy, hz = _seg_h(B[W_CT + j], B[W_CN + j], B[W_CS + j], tx, ty, tz, ux, uy, uz,
                             ux - vt * tx, uy - vt * ty, uz - vt * tz, B[P_HW + j], prm)
@@ -530,32 +638,33 @@ def _nodes_soa(nseg, B, prm, profile=None):
     B[A_Z] = az
 
 
-def _seg_soa(nseg, B, prm, general, profile=None):
+def _seg_soa(nseg, B, prm, general, profile=None, arc=None):
     """The segment pass of the SoA right-hand side.  In compiled code _seg_soa_typed picks the
     pass while typing; called from Python it runs the same compiled passes."""
     if general is None:
-        _segments_soa(nseg, B, prm, profile)
+        _segments_soa(nseg, B, prm, profile, arc)
     else:
-        _geometry_soa(nseg, B, prm, profile)
+        _geometry_soa(nseg, B, prm, profile, arc)
         _laws_soa(nseg, B, prm)
-        _drag_soa(nseg, B, prm, profile)
+        _drag_soa(nseg, B, prm, profile, arc)
 
 
 @overload(_seg_soa, jit_options={"error_model": "numpy"})
-def _seg_soa_typed(nseg, B, prm, general, profile=None):
+def _seg_soa_typed(nseg, B, prm, general, profile=None, arc=None):
     """general None (constant coefficients): one vectorized loop; else (any array) geometry,
     laws, drag.  Chosen on the argument's type while typing, so a run compiles only the pass
     it uses (an `if general is None` is not pruned for an array argument).  profile: None
-    (uniform current) or prm, passed on (_flow)."""
+    (uniform current) or prm, passed on (_flow); arc: None (chord midpoint) or prm (the arc
+    midpoint, _arc_points_soa), passed on."""
     if isinstance(general, types.NoneType):
-        def impl(nseg, B, prm, general, profile=None):
-            _segments_soa(nseg, B, prm, profile)
+        def impl(nseg, B, prm, general, profile=None, arc=None):
+            _segments_soa(nseg, B, prm, profile, arc)
         return impl
 
-    def impl(nseg, B, prm, general, profile=None):
-        _geometry_soa(nseg, B, prm, profile)
+    def impl(nseg, B, prm, general, profile=None, arc=None):
+        _geometry_soa(nseg, B, prm, profile, arc)
         _laws_soa(nseg, B, prm)
-        _drag_soa(nseg, B, prm, profile)
+        _drag_soa(nseg, B, prm, profile, arc)
     return impl
 
 
@@ -802,16 +911,19 @@ def _finish(nseg, B, h6):
 
 @njit(nogil=True)  # the GIL is released: a sink's writer thread runs meanwhile
 def _run_block_soa(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
-                   out_r, out_v, out_ten, out_step, general, profile=None, winch=None):
+                   out_r, out_v, out_ten, out_step, general, profile=None, winch=None,
+                   arc=None):
     """run_block on the SoA block (at most MAX_SOA_SEGMENTS segments): the same steps and
     stage order as _run_block_general.  general: None for simple_laws, else any array (see
     _seg_soa); profile: None for a uniform current, else prm (profile_arg); winch: None
     (fixed length) or lumped/winch.py's array (prm is then updated in place at every stage
-    time)."""
+    time); arc: None for the chord midpoint's drag, else prm (arc_arg)."""
     n = r.shape[0]
     nseg = n - 1
     B = np.zeros(N_ROWS * S)
     _load_params_soa(nseg, B, prm)
+    if arc is not None:
+        _load_arc_soa(nseg, B, prm)
     for i in range(n):
         B[X_RX + i] = r[i, 0]
         B[X_RY + i] = r[i, 1]
@@ -847,7 +959,7 @@ def _run_block_soa(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table,
             winch_soa(nseg, B, prm, winch, t)
         vehicle_state(pieces, table, y0, th, vsh)  # stages 2 and 3 share t + dt/2
         vehicle_state(pieces, table, y0, t1, vs1)  # stage 4 and the step's end share t + dt
-        _seg_soa(nseg, B, prm, general, profile)
+        _seg_soa(nseg, B, prm, general, profile, arc)
         thrust_soa(nseg, B, prm, winch)
         if _strain_above(nseg, B, lim):
             code = BLOWUP_STRETCH
@@ -857,19 +969,19 @@ def _run_block_soa(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table,
         # stage 2
         _put_vehicle_soa(nseg, vsh, B, False)
         winch_soa(nseg, B, prm, winch, th)
-        _seg_soa(nseg, B, prm, general, profile)
+        _seg_soa(nseg, B, prm, general, profile, arc)
         thrust_soa(nseg, B, prm, winch)
         _nodes_soa(nseg, B, prm, profile)
         _stage23(nseg, B, h2)
         # stage 3
-        _seg_soa(nseg, B, prm, general, profile)
+        _seg_soa(nseg, B, prm, general, profile, arc)
         thrust_soa(nseg, B, prm, winch)
         _nodes_soa(nseg, B, prm, profile)
         _stage23(nseg, B, h)
         # stage 4
         _put_vehicle_soa(nseg, vs1, B, False)
         winch_soa(nseg, B, prm, winch, t1)
-        _seg_soa(nseg, B, prm, general, profile)
+        _seg_soa(nseg, B, prm, general, profile, arc)
         thrust_soa(nseg, B, prm, winch)
         _nodes_soa(nseg, B, prm, profile)
         if not _finish(nseg, B, h6):
@@ -879,7 +991,7 @@ def _run_block_soa(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table,
         done += 1
         if (step + 1) % k_out == 0:
             if nsamp < out_r.shape[0]:
-                _seg_soa(nseg, B, prm, general, profile)
+                _seg_soa(nseg, B, prm, general, profile, arc)
                 thrust_soa(nseg, B, prm, winch)  # the top tension on its strain rate
                 for i in range(n):
                     out_r[nsamp, i, 0] = B[X_RX + i]
@@ -1003,10 +1115,10 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
         if r.shape[0] - 1 <= MAX_SOA_SEGMENTS:
             return _run_block_soa(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table,
                                   y0, out_r, out_v, out_ten, out_step, law_arg(prm),
-                                  profile_arg(prm), winch)
+                                  profile_arg(prm), winch, arc_arg(prm))
         return _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces,
                                   table, y0, out_r, out_v, out_ten, out_step, law_arg(prm),
-                                  profile_arg(prm), winch)
+                                  profile_arg(prm), winch, arc_arg(prm))
     finally:
         if old is not None:
             set_mxcsr(old)
@@ -1014,9 +1126,10 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
 
 @njit(nogil=True)  # the GIL is released: a sink's writer thread runs meanwhile
 def _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
-                       out_r, out_v, out_ten, out_step, general, profile=None, winch=None):
-    """run_block on the (N+1, 3) arrays (_rhs; general, profile: as law_arg, profile_arg
-    give them; winch as _run_block_soa)."""
+                       out_r, out_v, out_ten, out_step, general, profile=None, winch=None,
+                       arc=None):
+    """run_block on the (N+1, 3) arrays (_rhs; general, profile, arc: as law_arg,
+    profile_arg, arc_arg give them; winch as _run_block_soa)."""
     n = r.shape[0]
     nseg = n - 1
     rs = np.empty_like(r)
@@ -1046,7 +1159,7 @@ def _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, ta
             winch_prm(prm, winch, t)
         vehicle_state(pieces, table, y0, th, vsh)  # stages 2 and 3 share t + dt/2
         vehicle_state(pieces, table, y0, t1, vs1)  # stage 4 and the step's end share t + dt
-        emax = _rhs(r, v, prm, acc, ten, general, profile)
+        emax = _rhs(r, v, prm, acc, ten, general, profile, arc)
         if emax > lim:
             code = BLOWUP_STRETCH
             break
@@ -1059,7 +1172,7 @@ def _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, ta
         # stage 2
         _put_vehicle(vsh, rs, vs_)
         winch_prm(prm, winch, th)
-        _rhs(rs, vs_, prm, acc, ten, general, profile)
+        _rhs(rs, vs_, prm, acc, ten, general, profile, arc)
         for i in range(nseg):
             for c in range(3):
                 kr[i, c] += 2.0 * vs_[i, c]
@@ -1068,7 +1181,7 @@ def _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, ta
                 vs_[i, c] = v[i, c] + h2 * acc[i, c]
         # stage 3
         _put_vehicle(vsh, rs, vs_)
-        _rhs(rs, vs_, prm, acc, ten, general, profile)
+        _rhs(rs, vs_, prm, acc, ten, general, profile, arc)
         for i in range(nseg):
             for c in range(3):
                 kr[i, c] += 2.0 * vs_[i, c]
@@ -1078,7 +1191,7 @@ def _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, ta
         # stage 4
         _put_vehicle(vs1, rs, vs_)
         winch_prm(prm, winch, t1)
-        _rhs(rs, vs_, prm, acc, ten, general, profile)
+        _rhs(rs, vs_, prm, acc, ten, general, profile, arc)
         chk = 0.0
         for i in range(nseg):
             for c in range(3):
@@ -1096,7 +1209,7 @@ def _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, ta
         done += 1
         if (step + 1) % k_out == 0:
             if nsamp < out_r.shape[0]:
-                _rhs(r, v, prm, acc, ten, general, profile)
+                _rhs(r, v, prm, acc, ten, general, profile, arc)
                 for i in range(n):
                     for c in range(3):
                         out_r[nsamp, i, c] = r[i, c]
@@ -1115,7 +1228,7 @@ def tensions(r, v, prm, out):
     drag laws or the current (_seg_geom, _top_tension), so they are the same numbers as the
     constant-coefficient specialization gives, without compiling it a second time."""
     acc = np.empty_like(r)
-    return _rhs(r, v, prm, acc, out, prm, prm)
+    return _rhs(r, v, prm, acc, out, prm, prm, prm)
 
 
 @njit
@@ -1128,14 +1241,16 @@ def rhs_loop(r, v, prm, acc, ten, reps):
 
 
 @njit
-def soa_rhs_loop(r, v, prm, reps, general, profile=None):
+def soa_rhs_loop(r, v, prm, reps, general, profile=None, arc=None):
     """reps evaluations of run_block's structure-of-arrays right-hand side on the state (r, v)
     (for the benchmark's ns per node per RHS; at most MAX_SOA_SEGMENTS segments; general:
-    None for simple_laws, else prm, as run_block passes it)."""
+    None for simple_laws, else prm, as run_block passes it; arc: as arc_arg)."""
     n = r.shape[0]
     nseg = n - 1
     B = np.zeros(N_ROWS * S)
     _load_params_soa(nseg, B, prm)
+    if arc is not None:
+        _load_arc_soa(nseg, B, prm)
     for i in range(n):
         B[Y_RX + i] = r[i, 0]
         B[Y_RY + i] = r[i, 1]
@@ -1145,7 +1260,7 @@ def soa_rhs_loop(r, v, prm, reps, general, profile=None):
         B[Y_VZ + i] = v[i, 2]
     s = 0.0
     for _ in range(reps):
-        _seg_soa(nseg, B, prm, general, profile)
+        _seg_soa(nseg, B, prm, general, profile, arc)
         _nodes_soa(nseg, B, prm, profile)
         s += B[A_X]
     return s

@@ -62,6 +62,7 @@ DEFAULT_TOL = 1.0e-4
 DEFAULT_STRETCH_LIMIT = 0.10
 DEFAULT_MAX_TIME = 20000.0  # s
 GRADINGS = ("uniform",) + tuple(_grading.SHARES)  # ("uniform", "bend", "mild")
+DRAG_POINTS = _grading.DRAG_POINTS  # ("chord", "arc")
 STEPPERS = _steppers.KEYS  # the registry's keys (lumped/steppers)
 # The implicit stepper (TR-BDF2) is the default: every validation case gives with it what it
 # gives with RK4 (`towline validate --full`: the same 187 of 190 checks pass, the same three open
@@ -100,6 +101,11 @@ class LumpedOptions:
     grading: 'uniform' (equal segments in each piece between section joints and bodies),
       'bend' (half the nodes follow the bend of the steady straight tow: short segments
       where it bends sharply, lumped/grading.py) or 'mild' (a tenth of them).
+    drag_point: 'chord' (a segment's drag, side force and current at the mean of its two
+      nodes' velocities and depths) or 'arc' (at its arc midpoint: a cubic through four
+      nodes in unstretched arc length, one-sided near joints, in-line bodies and the ends,
+      packing.drag_stencil; with 'bend' it meets all three of issue 15's N = 40 targets,
+      lumped/grading.py).  Not with a winch (payout or haul-in).
     """
 
     n_segments: int = DEFAULT_N
@@ -118,6 +124,7 @@ class LumpedOptions:
     step_tol: float = DEFAULT_STEP_TOL
     settle_band: str = "2%"
     grading: str = "uniform"
+    drag_point: str = "chord"
 
     def __post_init__(self):
         n = self.n_segments
@@ -160,6 +167,9 @@ class LumpedOptions:
         if self.grading not in GRADINGS:
             raise InputError("lumped.grading", self.grading,
                              ", ".join(f"'{k}'" for k in GRADINGS[:-1]) + f" or '{GRADINGS[-1]}'")
+        if self.drag_point not in DRAG_POINTS:
+            raise InputError("lumped.drag_point", self.drag_point,
+                             " or ".join(f"'{k}'" for k in DRAG_POINTS))
         if self.initial not in ("steady", "hanging"):
             raise InputError("lumped.initial", self.initial, "'steady' or 'hanging'")
         if self.current is not None:
@@ -178,7 +188,7 @@ LUMPED_FIELDS = {"segments": "int", "EA": "stiffness", "damping_ratio": "dimensi
                  "output_interval": "time", "tol": "dimensionless", "window": "time",
                  "max_time": "time", "stretch_limit": "dimensionless", "initial": "str",
                  "stepper": "str", "step_tol": "dimensionless",
-                 "settle_band": "str", "grading": "str"}
+                 "settle_band": "str", "grading": "str", "drag_point": "str"}
 
 
 def options_from_section(sec: dict[str, Any], **over) -> LumpedOptions:
@@ -370,9 +380,12 @@ def discretize(system: System, opts: LumpedOptions, *, max_speed: float | None =
     # the point bodies' records of the physical description, at their nodes
     bodies = [(0, D.body(bd, fl))] + [(nd, D.body(ib.body, fl))
                                       for nd, ib in zip(lay.inline_nodes, system.inline)]
+    arc = None if opts.drag_point == "chord" else P.drag_stencil(
+        L0s, lay.joints + lay.inline_nodes)
     prm = P.pack(rho=fl.density, mu=fl.viscosity, current=cur,
                  stretch_limit=opts.stretch_limit, L0=L0s, EA=ea, c_int=c_int, sections=rec,
-                 bodies=bodies, profile_table=prof.table() if prof is not None else None)
+                 bodies=bodies, profile_table=prof.table() if prof is not None else None,
+                 drag_weights=arc)
     scalars = dict(rho=fl.density, mu=fl.viscosity, current=cur,
                    stretch_limit=opts.stretch_limit,
                    profile_table=prof.table() if prof is not None else None)

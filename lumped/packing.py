@@ -26,6 +26,9 @@ I_MDOT         kg/s     cable mass the top free node N-1 gains per second from t
 I_L0DOT        m/s      rate of change of the top segment's unstretched length (the winch's
                         dD/dt; 0 for a fixed line): its Kelvin-Voigt damping acts on the
                         strain rate, (dL/dt - (L / L0) dL0/dt) / L0 (lumped/kernel.py)
+I_ARC          -        1.0: a segment's drag is evaluated at its arc midpoint (the G_A0..G_A3
+                        stencil, lumped.drag_point = 'arc'); 0.0: at its chord midpoint
+                        (v_j + v_{j+1}) / 2, the default
 =============  =======  =========================================================
 
 Per segment, field-major: field ``f`` of segment ``j`` is ``prm[seg(n, f) + j]``
@@ -53,6 +56,10 @@ G_CTLAW    -        tangential drag law code (CT_*)
 G_CT       -        tangential coefficient C_t
 G_KS       -        side-force coefficient K_s (Eq. 28)
 G_LAY      -        lay sign (+1 left, -1 right, 0 circular)
+G_A0..G_A3 -        drag-point stencil: weights of nodes j-1, j, j+1, j+2 for the
+                    velocity (and height) at which segment j's drag is evaluated
+                    (:func:`drag_stencil`; the chord midpoint's 0, 1/2, 1/2, 0 unless
+                    I_ARC; a weight of a node beyond the line's ends is 0)
 =========  =======  ===============================================================
 
 Per free node ``i = 0 .. N-1``: ``prm[node(n, f) + i]`` (``node(n, f) = N_HDR +
@@ -97,11 +104,11 @@ from towline.steady import description as D
 from towline.steady import forces as F
 
 (I_NSEG, I_RHO, I_MU, I_CURX, I_CURY, I_CURZ, I_STRETCH, I_SIMPLE, I_NBODY,
- I_LREF, I_NCUR, I_MDOT, I_L0DOT) = range(13)
-N_HDR = 13
+ I_LREF, I_NCUR, I_MDOT, I_L0DOT, I_ARC) = range(14)
+N_HDR = 14
 (G_L0, G_IL0, G_EA, G_CL, G_HW, G_HMA, G_KN, G_KT, G_D, G_CDLAW, G_CD, G_CTLAW, G_CT, G_KS,
- G_LAY) = range(15)
-N_SEG_FIELDS = 15
+ G_LAY, G_A0, G_A1, G_A2, G_A3) = range(19)
+N_SEG_FIELDS = 19
 N_M, N_IA, N_E1, N_E2 = range(4)
 N_NODE_FIELDS = 4
 B_NODE, B_W, B_LAW, B_CDA, B_DREF, B_CLA = range(6)
@@ -151,14 +158,47 @@ def is_simple(cdlaw, ctlaw, ks, lay, rho, mu) -> bool:
                 and int(ctlaw) in (F.CT_DIAMETER, F.CT_PERIMETER) and no_side)
 
 
+def drag_stencil(L0, breaks) -> np.ndarray:
+    """(N, 4) weights of nodes j-1, j, j+1, j+2 that give the velocity at segment j's ARC
+    midpoint, s_j + L0_j / 2 in unstretched arc length s (m; node_arc_lengths), by Lagrange
+    interpolation in s: the cubic through the four nodes ((-1, 9, 9, -1) / 16 for equal
+    segments).  breaks: the nodes the line bends at (its ends 0 and N, section joints,
+    in-line point bodies): no stencil crosses one.  A segment with only one node beyond it
+    on one side takes the one-sided quadratic through j, j+1, j+2 (or j-1, j, j+1; (3, 6,
+    -1) / 8 for equal segments); a segment alone between two breaks takes its chord
+    midpoint (1/2, 1/2).  A chord's midpoint velocity is off the arc's by L0^2 v'' / 8
+    (inside a turn: the drag of a circling line is evaluated too slow); the cubic's error is
+    O(L0^4), the quadratic's O(L0^3), so the lumping error of the drag stays O(N^-2) with a
+    smaller constant (the midpoint rule's own L0^2 f'' / 24)."""
+    L0 = np.asarray(L0, dtype=float)
+    n = L0.shape[0]
+    s = np.concatenate([[0.0], np.cumsum(L0)])
+    cut = sorted(set(int(b) for b in breaks) | {0, n})
+    w = np.zeros((n, 4))
+    for a, b in zip(cut[:-1], cut[1:]):
+        for j in range(a, b):
+            lo = j - 1 if j - 1 >= a else j  # a node beyond the segment below it, if any
+            hi = j + 2 if j + 2 <= b else j + 1  # and above it
+            nodes = range(lo, hi + 1)  # 4: the cubic, 3: a one-sided quadratic, 2: the chord
+            sm = s[j] + 0.5 * L0[j]
+            for i in nodes:
+                li = 1.0
+                for k in nodes:
+                    if k != i:
+                        li *= (sm - s[k]) / (s[i] - s[k])
+                w[j, i - (j - 1)] = li
+    return w
+
+
 def pack(*, rho, mu, current, stretch_limit, L0, EA, c_int, sections, bodies,
-         profile_table=None) -> np.ndarray:
+         profile_table=None, drag_weights=None) -> np.ndarray:
     """The prm vector (layout in the module docstring) in SI from the physical description
     (steady/description.py): sections (N, N_S), each segment's section record (m, w, m_a, d,
     drag laws and coefficients, K_s, lay); bodies [(node, body record), ...] with the end body
     first (node 0); and the discretization's per-segment arrays (N,): L0 (m), EA (N), c_int
     (N s).  profile_table: the current's profile (steady/current.py Current.table in the
-    inertial frame: depths, x, z), or None for the uniform current."""
+    inertial frame: depths, x, z), or None for the uniform current.  drag_weights: None (the
+    chord midpoint, I_ARC = 0) or drag_stencil's (N, 4) weights (I_ARC = 1)."""
     L0, EA, c_int = (np.asarray(a, dtype=float) for a in (L0, EA, c_int))
     rec = np.asarray(sections, dtype=float)
     m, w, m_a, d, cdlaw, cd, ctlaw, ct, ks, lay = (
@@ -189,6 +229,14 @@ def pack(*, rho, mu, current, stretch_limit, L0, EA, c_int, sections, bodies,
               G_HMA: 0.5 * (m_a * L0), G_KN: kn, G_KT: kt,
               G_D: d, G_CDLAW: cdlaw, G_CD: cd, G_CTLAW: ctlaw, G_CT: ct, G_KS: ks,
               G_LAY: lay}
+    if drag_weights is None:
+        aw = np.zeros((n, 4))
+        aw[:, 1:3] = 0.5
+    else:
+        aw = np.asarray(drag_weights, dtype=float)
+        prm[I_ARC] = 1.0
+    for k, f in enumerate((G_A0, G_A1, G_A2, G_A3)):
+        fields[f] = aw[:, k]
     for f, a in fields.items():
         prm[seg(n, f):seg(n, f) + n] = a
     mseg = m * L0

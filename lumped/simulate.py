@@ -345,6 +345,11 @@ class Simulation:
         self.n_stream = self.disc.n_segments + 1
         if not WI.has_winch(self.path.legs):
             return
+        if self.options.drag_point != "chord":
+            # the arc stencil's weights follow the segment lengths, and the winch changes the
+            # top segment's at every stage (lumped/winch.py apply)
+            raise InputError("lumped.drag_point", self.options.drag_point,
+                             "'chord' on a line paid out or hauled in by a winch")
         self.winch = WI.WinchRun(self.system, self.path, self.disc, self.options.damping_ratio)
         if self.winch.d_max > self.length:  # the dt limits of the longest line (its tension)
             umax = self.path.max_speed + abs(self.system.tow.current)
