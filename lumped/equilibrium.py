@@ -247,6 +247,57 @@ def rotating_jacobian(r, v, prm, omega, cz, u, out):
         out[m3 + 3 * i + 2, m3 + 3 * i + 0] += 2.0 * omega
 
 
+@njit
+def arc_couplings(r, v, prm, omega, cz, u, out):
+    """The couplings of node i to nodes i +- 2 into the linearization out (rotating_jacobian's
+    layout), which the arc drag point (packing I_ARC: a segment's drag on the velocities of
+    nodes j-1..j+2) adds and the block-tridiagonal Jacobians leave out: d acc_{i+-2} / d q_i
+    (with the rigid velocities following q_i) and d acc_{i+-2} / d u_i, by colored forward
+    differences of the rhs without tension (soft_params: the axial law couples neighbours
+    only), five colors (node i's loads reach i-2..i+2).  The node mass matrix M_{i+-2} does
+    not depend on q_i, so these are the acceleration's own derivatives."""
+    n = r.shape[0] - 1
+    m3 = 3 * n
+    psoft = soft_params(prm)
+    set_rigid(r, v, omega, cz, u)
+    acc0 = np.empty_like(r)
+    acc = np.empty_like(r)
+    ten = np.empty(n)
+    rhs(r, v, psoft, acc0, ten)
+    l0 = prm[P.I_LREF]
+    hs = np.empty(n)
+    xs = np.empty(n)
+    for mat in range(2):
+        for color in range(5):
+            for k in range(3):
+                for i in range(color, n, 5):
+                    if mat == 0:
+                        xs[i] = r[i, k]
+                        tmp = r[i, k] + 1e-7 * l0
+                        hs[i] = tmp - r[i, k]
+                        r[i, k] = tmp
+                        if k == 0:  # the rigid velocity follows (set_rigid)
+                            v[i, 2] -= omega * hs[i]
+                        elif k == 2:
+                            v[i, 0] += omega * hs[i]
+                    else:
+                        tmp = v[i, k] + 1e-7 * (abs(v[i, k]) + 1.0)
+                        hs[i] = tmp - v[i, k]
+                        v[i, k] = tmp
+                rhs(r, v, psoft, acc, ten)
+                for i in range(color, n, 5):
+                    if mat == 0:
+                        r[i, k] = xs[i]
+                set_rigid(r, v, omega, cz, u)
+                for i in range(color, n, 5):
+                    col = m3 * mat + 3 * i + k
+                    for j in (i - 2, i + 2):
+                        if 0 <= j < n:
+                            for a in range(3):
+                                out[m3 + 3 * j + a, col] = (acc[j, a] - acc0[j, a]) / hs[i]
+    set_rigid(r, v, omega, cz, u)
+
+
 # ----------------------------------------------------------------------------- Python API
 def _motion(system: System, speed, curvature):
     tow = system.tow
@@ -542,6 +593,8 @@ def linearization(eq: Equilibrium) -> np.ndarray:
     v = np.zeros_like(r)
     czk = eq.cz if eq.omega != 0.0 else 0.0
     rotating_jacobian(r, v, eq.disc.prm, eq.omega, czk, eq.speed, a)
+    if eq.disc.prm[P.I_ARC] != 0.0:  # compiled only for a line that uses it
+        arc_couplings(r, v, eq.disc.prm, eq.omega, czk, eq.speed, a)
     return a
 
 

@@ -27,18 +27,19 @@ TWO_SECTIONS = {
     "tow": {"speed": 1.5, "turn_radius": 40.0, "turn": "port"}}
 
 
-def line_errors(sysm, n: int, grading: str, curvature: float) -> dict[str, float]:
+def line_errors(sysm, n: int, grading: str, curvature: float,
+                drag_point: str = "chord") -> dict[str, float]:
     """The lumped discrete steady state (lumped/equilibrium.py) at N = n against the continuum
     (elastic, the same EA per section, Morison added mass), like with like: body depth and
     radius (relative), body-end segment tension against T at its own midpoint (/ T(l)), and
-    the largest segment's length (m)."""
+    the largest segment's length (m); with lumped.grading and lumped.drag_point as given."""
     from towline.lumped import packing as P
     from towline.lumped.equilibrium import equilibrium
     from towline.lumped.model import LumpedOptions
     from towline.lumped.steady_link import steady_solution
 
-    eq = equilibrium(sysm, options=LumpedOptions(n_segments=n, grading=grading),
-                     curvature=curvature)
+    eq = equilibrium(sysm, options=LumpedOptions(n_segments=n, grading=grading,
+                                                 drag_point=drag_point), curvature=curvature)
     sol, _ = steady_solution(sysm, eq.disc.section_EA, speed=sysm.tow.speed,
                              curvature=curvature)
     s = P.node_arc_lengths(eq.disc.prm)
