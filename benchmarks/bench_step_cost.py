@@ -6,7 +6,11 @@ in one run: CPU seconds, not wall time (the machine is shared).
 
 OTHER is a virtual environment with the other code installed (for example a wheel of an older
 commit: `git archive COMMIT | tar -x -C DIR && make -C DIR .venv/.installed`).  Without
---reference only this install is measured.
+--reference only this install is measured.  With --drag-point arc, this install with
+lumped.drag_point = 'arc' is measured against itself with the default 'chord' as the
+reference (the option's cost per step):
+
+    .venv/bin/python benchmarks/bench_step_cost.py --drag-point arc --quick
 
 The case: the default turn entry (Fig. 5, 6 kn into the 1000 ft port turn from the steady
 straight tow, 30 s rudder ramp) at N = 20, 50, 100, 200 segments, compare off, no sinks, a
@@ -53,7 +57,7 @@ class _Timed:
         return getattr(self._s, name)
 
 
-def _child(ns: list[int], implicit_span: float, rk4_span: float) -> None:
+def _child(ns: list[int], implicit_span: float, rk4_span: float, drag_point: str) -> None:
     """In the install under test: print one JSON line per (stepper, N)."""
     import time
 
@@ -64,8 +68,9 @@ def _child(ns: list[int], implicit_span: float, rk4_span: float) -> None:
     system = build_system({"preset": "fig5"}).system
     for stepper, span in (("implicit", implicit_span), ("rk4", rk4_span)):
         for n in ns:
+            kw = {} if drag_point == "chord" else {"drag_point": drag_point}  # an older install
             opts = LumpedOptions(n_segments=n, stepper=stepper, max_time=span,
-                                 output_interval=1.0)
+                                 output_interval=1.0, **kw)
             # a first run compiles or loads every kernel the measured one calls
             Simulation(system, None, opts, compare=False).run(keep_samples=False)
             sim = Simulation(system, None, opts, compare=False)
@@ -78,10 +83,10 @@ def _child(ns: list[int], implicit_span: float, rk4_span: float) -> None:
                               "steps": int(steps), "t": float(res.t)}), flush=True)
 
 
-def _measure(python: str, ns, a) -> dict[tuple[str, int], dict]:
+def _measure(python: str, ns, a, drag_point: str) -> dict[tuple[str, int], dict]:
     p = subprocess.run([python, __file__, "--child", ",".join(map(str, ns)),
-                        "--implicit-span", str(a.implicit_span), "--rk4-span", str(a.rk4_span)],
-                       capture_output=True, text=True)
+                        "--implicit-span", str(a.implicit_span), "--rk4-span", str(a.rk4_span),
+                        "--drag-point", drag_point], capture_output=True, text=True)
     if p.returncode != 0:
         raise SystemExit(f"{python}: the child failed:\n{p.stderr[-3000:]}")
     out = {}
@@ -97,30 +102,37 @@ def main() -> None:
     ap.add_argument("--reference", metavar="PYTHON", help="the python of the other install")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--quick", action="store_true", help="N = 20, 50; shorter spans")
+    ap.add_argument("--drag-point", default="chord", choices=("chord", "arc"),
+                    help="arc: this install with lumped.drag_point = 'arc' against itself "
+                         "with 'chord' (instead of --reference)")
     ap.add_argument("--child", help=argparse.SUPPRESS)
     ap.add_argument("--implicit-span", type=float, default=IMPLICIT_SPAN, help=argparse.SUPPRESS)
     ap.add_argument("--rk4-span", type=float, default=RK4_SPAN, help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.child:
-        _child([int(x) for x in a.child.split(",")], a.implicit_span, a.rk4_span)
+        _child([int(x) for x in a.child.split(",")], a.implicit_span, a.rk4_span,
+               a.drag_point)
         return
     ns = NS[:2] if a.quick else NS
     if a.quick:
         a.implicit_span, a.rk4_span = 300.0, 10.0
-    installs = {"this": sys.executable}
-    if a.reference:
-        installs["ref"] = a.reference
+    installs = {"this": (sys.executable, a.drag_point)}
+    if a.drag_point != "chord":
+        a.reference = sys.executable
+        installs["ref"] = (sys.executable, "chord")
+    elif a.reference:
+        installs["ref"] = (a.reference, "chord")
     best: dict[tuple[str, str, int], dict] = {}
     for _ in range(a.repeats):
-        for who, py in installs.items():  # alternating: the same load for both
-            for key, d in _measure(py, ns, a).items():
+        for who, (py, dp) in installs.items():  # alternating: the same load for both
+            for key, d in _measure(py, ns, a, dp).items():
                 k = (who,) + key
                 if k not in best or d["step_cpu"] < best[k]["step_cpu"]:
                     best[k] = d
     print(f"bench_step_cost: CPU per step, the least of {a.repeats} runs; fig5 turn entry, "
           f"implicit over {a.implicit_span:g} s, RK4 over {a.rk4_span:g} s")
-    for who, py in installs.items():
-        print(f"  {who}: {py}")
+    for who, (py, dp) in installs.items():
+        print(f"  {who}: {py}, lumped.drag_point = '{dp}'")
     hdr = (f"{'stepper':>8} {'N':>4} {'steps':>7} {'us/step':>9} {'ns/step/node':>12} "
            f"{'run us/step':>11}")
     if a.reference:

@@ -168,9 +168,13 @@ def grading_straight_tow(ctx):
     segment's tension within 1 % of T(l) (uniform: 4.6 %, and 2.5 % even at N = 80: the
     straight-tow case's finding).  The graded error must still fall as O(N^-2): observed
     order over N = 20..80 of 2 +- 0.3.  The turn's body radius with the same grading is shown
-    too (0.2 % asked; not reached: the turn's error is spread along the line, and the grading
-    moves nodes away from it; grading-turn measures where it is made).  Tolerances: the targets themselves (0.2 %, 1 %), and +- 0.3 on
-    the order as in sections-turn."""
+    too (0.2 % asked; not reached with the chord midpoint's drag: the turn's error is spread
+    along the line, and the grading moves nodes away from it; grading-turn measures where it
+    is made).  With lumped.drag_point = 'arc' (each segment's drag at its arc midpoint,
+    lumped/packing.py drag_stencil) at N = 20, 40, 80: the straight tow is the same (every
+    node moves at the tow's velocity, so the stencil gives the chord's), and the turn's body
+    radius must be within the 0.2 % at N = 40 with its observed order 2 +- 0.3.  Tolerances:
+    the targets themselves (0.2 %, 1 %), and +- 0.3 on the order as in sections-turn."""
     name = "grading-straight-tow"
     fig5 = system(preset("fig5"))
     from towline.steady.model import Tow
@@ -182,13 +186,23 @@ def grading_straight_tow(ctx):
     k = 1.0 / fig5.tow.turn_radius
     turn_u = line_errors(fig5, 40, "uniform", k)
     turn_g = line_errors(fig5, 40, "bend", k)
+    arc_s = line_errors(straight, 40, "bend", 0.0, "arc")
+    arc_t = [line_errors(fig5, n, "bend", k, "arc") for n in ns]
     rows = [check(name, "N=40 graded: depth error", gr[1]["depth"], 0, 0.002, kind="max"),
             check(name, "N=40 graded: body-end segment T error / T(l)", gr[1]["seg0"], 0, 0.01,
                   kind="max"),
             check(name, "graded: observed order of the depth error", observed_order(
                 ns, [g["depth"] for g in gr]), 2.0, 0.3, kind="abs"),
             check(name, "graded: observed order of the body-end T error", observed_order(
-                ns, [g["seg0"] for g in gr]), 2.0, 0.3, kind="abs")]
+                ns, [g["seg0"] for g in gr]), 2.0, 0.3, kind="abs"),
+            check(name, "N=40 graded + arc drag point: depth error", arc_s["depth"], 0, 0.002,
+                  kind="max"),
+            check(name, "N=40 graded + arc drag point: body-end segment T error / T(l)",
+                  arc_s["seg0"], 0, 0.01, kind="max"),
+            check(name, "N=40 graded + arc drag point: turn radius error", arc_t[1]["radius"],
+                  0, 0.002, kind="max"),
+            check(name, "graded + arc drag point: observed order of the turn radius error",
+                  observed_order(ns, [g["radius"] for g in arc_t]), 2.0, 0.3, kind="abs")]
     tab = ["| grading | N | depth err | body-end segment T err / T(l) | turn radius err | "
            "shortest / longest segment (m) |", "|---|---|---|---|---|---|",
            f"| uniform | 40 | {100 * uni['depth']:.3f}% | {100 * uni['seg0']:.3f}% | "
@@ -197,11 +211,17 @@ def grading_straight_tow(ctx):
         tr = f"{100 * turn_g['radius']:.3f}%" if n == 40 else ""
         tab.append(f"| bend | {n} | {100 * g['depth']:.4f}% | {100 * g['seg0']:.4f}% | {tr} | "
                    f"{g['L0_min']:.1f} / {g['L0_max']:.1f} |")
+    for n, g in zip(ns, arc_t):
+        st = (f"{100 * arc_s['depth']:.4f}% | {100 * arc_s['seg0']:.4f}%" if n == 40
+              else " | ")
+        tab.append(f"| bend + arc drag point | {n} | {st} | {100 * g['radius']:.4f}% | "
+                   f"{g['L0_min']:.1f} / {g['L0_max']:.1f} |")
     fig, ax = plt().subplots(figsize=(5, 4))
     ax.loglog(ns, [g["depth"] for g in gr], "s-", label="graded: depth")
     ax.loglog(ns, [g["seg0"] for g in gr], "o-", label="graded: body-end segment T / T(l)")
     ax.loglog([40], [uni["depth"]], "s", mfc="none", ms=9, label="uniform N = 40: depth")
     ax.loglog([40], [uni["seg0"]], "o", mfc="none", ms=9, label="uniform N = 40: body-end T")
+    ax.loglog(ns, [g["radius"] for g in arc_t], "^-", label="graded + arc: turn radius")
     ax.axhline(0.002, color="r", lw=0.6, ls="--")
     ax.axhline(0.01, color="r", lw=0.6, ls=":")
     ax.set_xlabel("segments N")
@@ -249,7 +269,11 @@ def grading_turn(ctx):
     grading must not cost the turn: 5 % is one twentieth of the 2.7x that 'bend' costs it),
     all three targets at N = 60, the straight tow's largest segment tension error at N = 80
     within the 1 % of T(l) the straight-tow case asks (uniform: 2.46 %, its finding), and the
-    observed orders (N = 40, 80, 160) in 2 +- 0.3 (the band of sections-turn)."""
+    observed orders (N = 40, 80, 160) in 2 +- 0.3 (the band of sections-turn).  (d)
+    lumped.drag_point = 'arc' (each segment's drag at its arc midpoint, not its chord's:
+    lumped/packing.py drag_stencil), uniform and 'mild': with 'mild' all three targets at
+    N = 40 (the targets as tolerances) and the observed order of the turn's radius error
+    (N = 40, 80, 160) in 2 +- 0.3."""
     from towline.lumped import packing as P
     from towline.lumped.equilibrium import equilibrium
     from towline.lumped.model import LumpedOptions
@@ -263,11 +287,12 @@ def grading_turn(ctx):
     k = 1.0 / fig5.tow.turn_radius
     ref = {}
 
-    def errors(sysm, curv, n, grading="uniform", density=None):
+    def errors(sysm, curv, n, grading="uniform", density=None, drag_point="chord"):
         """Signed relative errors: body radius (turn), depth, and the body-end segment's
         tension against T at its midpoint over T(l)."""
         key = (id(sysm), curv)  # the systems below live as long as ref
-        eq = equilibrium(sysm, options=LumpedOptions(n_segments=n, grading=grading),
+        eq = equilibrium(sysm, options=LumpedOptions(n_segments=n, grading=grading,
+                                                     drag_point=drag_point),
                          curvature=curv, density=density, solution=ref.get(key))
         if key not in ref:
             ref[key] = steady_solution(sysm, eq.disc.section_EA, speed=sysm.tow.speed,
@@ -314,6 +339,9 @@ def grading_turn(ctx):
             for m in (40, 60, 80, 160)}
     bend = errors(fig5, k, n, "bend")["radius"]
     ms, mt = mild[40]
+    arc_u = errors(fig5, k, n, drag_point="arc")["radius"]
+    arc = {m: (errors(straight, 0.0, m, "mild", drag_point="arc"),
+               errors(fig5, k, m, "mild", drag_point="arc")) for m in (40, 80, 160)}
     rows = [check(name, "N=40 uniform: turn radius error budget, sum of the 8 blocks / total",
                   float(contrib.sum()) / e0, 1.0, 0.05),
             check(name, "N=40 uniform: turn radius error, cable without inertia vs with",
@@ -336,6 +364,16 @@ def grading_turn(ctx):
                   abs(mild[60][0]["seg0"]), 0, 0.01, kind="max"),
             check(name, "N=80 mild: straight-tow max segment T error / T(l) (uniform: 2.46 %)",
                   mild[80][0]["segmax"], 0, 0.01, kind="max")]
+    rows += [check(name, "N=40 mild + arc drag point: turn radius error",
+                   abs(arc[40][1]["radius"]), 0, 0.002, kind="max"),
+             check(name, "N=40 mild + arc drag point: straight-tow depth error",
+                   abs(arc[40][0]["depth"]), 0, 0.002, kind="max"),
+             check(name, "N=40 mild + arc drag point: straight-tow body-end segment T error / "
+                   "T(l)", abs(arc[40][0]["seg0"]), 0, 0.01, kind="max"),
+             check(name, "mild + arc drag point: observed order of the turn radius error "
+                   "(N = 40..160)", observed_order((40, 80, 160), [abs(arc[m][1]["radius"])
+                                                                 for m in arc]), 2.0, 0.3,
+                   kind="abs")]
     ns = (40, 80, 160)
     for key, label, i in (("depth", "straight-tow depth", 0), ("seg0", "straight-tow body-end T",
                                                                    0), ("radius", "turn radius", 1)):
@@ -362,6 +400,12 @@ def grading_turn(ctx):
     for m, (es, et) in mild.items():
         tab.append(f"| mild | {m} | {100 * abs(es['depth']):.4f}% | {100 * abs(es['seg0']):.4f}% "
                    f"| {100 * abs(et['radius']):.4f}% | {es['L0_min']:.1f} / {es['L0_max']:.1f} |")
+    tab.append(f"| uniform + arc drag point | 40 | | | {100 * abs(arc_u):.4f}% | {h:.1f} / "
+               f"{h:.1f} |")
+    for m, (es, et) in arc.items():
+        tab.append(f"| mild + arc drag point | {m} | {100 * abs(es['depth']):.4f}% | "
+                   f"{100 * abs(es['seg0']):.4f}% | {100 * abs(et['radius']):.4f}% | "
+                   f"{es['L0_min']:.1f} / {es['L0_max']:.1f} |")
     fig, (ax, bx) = plt().subplots(1, 2, figsize=(9, 3.8))
     mid = 0.5 * (edges[1:] + edges[:-1])
     ax.bar(mid, 100 * contrib, width=0.8 * (edges[1] - edges[0]), color="tab:blue")
@@ -376,6 +420,8 @@ def grading_turn(ctx):
     bx.loglog(ms_, [100 * abs(mild[m][0]["seg0"]) for m in ms_], "^-",
               label="mild: straight body-end T")
     bx.loglog([40], [100 * abs(e0)], "o", mfc="none", ms=9, label="uniform N = 40: turn radius")
+    bx.loglog(list(arc), [100 * abs(arc[m][1]["radius"]) for m in arc], "v-",
+              label="mild + arc drag point: turn radius")
     bx.loglog([40], [100 * best], "D", mfc="none", ms=9, label="best grading N = 40: turn radius")
     bx.axhline(0.2, color="r", lw=0.6, ls="--")
     bx.axhline(1.0, color="r", lw=0.6, ls=":")
