@@ -47,7 +47,7 @@ def register(subparsers) -> None:
     g.add_argument("--drag-point", dest="drag_point", choices=DRAG_POINTS,
                    help="where a segment's drag is evaluated: chord (the mean of its two "
                         "nodes' velocities; default) or arc (its arc midpoint, a cubic through "
-                        "four nodes: the turn's lumping error about 6x smaller at the same N; "
+                        "four nodes: the turn's lumping error 5-6x smaller at the same N; "
                         "docs/sections.md)")
     g.add_argument("--stepper", choices=STEPPER_KEYS,
                    help="time stepper: implicit (TR-BDF2 with error control: the steps follow "

@@ -16,21 +16,35 @@ h ~ kappa^-1/2 equalizes a second-order rule's local error h^2 kappa; the densit
 smooth function of s, so refining N keeps the error O(N^-2).
 
 Measured on the paper's Fig. 5 case at N = 40 (validation cases grading-straight-tow and
-grading-turn; docs/sections.md), errors against the continuum, like with like:
+grading-turn, ``towline validate --case grading-straight-tow --case grading-turn``;
+docs/sections.md), errors against the continuum, like with like; lumped.drag_point 'chord'
+(the default: a segment's drag at the mean of its nodes' velocities) and 'arc' (at its arc
+midpoint, lumped/packing.py drag_stencil):
 
-    grading   straight depth   straight body-end T / T(l)   turn body radius
-    uniform   1.113 %          4.573 %                      0.388 %
-    bend      0.0037 %         0.056 %                      1.050 %
-    mild      0.063 %          0.775 %                      0.396 %
+    grading  drag point  straight depth  straight body-end T / T(l)  turn body radius
+    uniform  chord       1.113 %         4.573 %                     0.388 %
+    uniform  arc         1.113 %         4.573 %                     0.066 %
+    bend     chord       0.0037 %        0.056 %                     1.050 %
+    bend     arc         0.0037 %        0.056 %                     0.182 %
+    mild     chord       0.063 %         0.775 %                     0.396 %
+    mild     arc         0.063 %         0.775 %                     0.080 %
 
-'mild' meets the issue's straight-tow targets (0.2 %, 1 %) at the turn's uniform error; the
-turn's 0.2 % is out of reach of any grading at N = 40.  Its error is made along the whole
-line, with the same sign everywhere (grading-turn's budget: 0.11 % in the lowest eighth, about
-0.04 % in each of the others; the body-end segment 0.03 %, the top one 0.004 %; a cable
-without inertia has the same error, so it is not the lumping of mass, added mass or
-centripetal load): the best grading for it (n ~ c^1/3 per region) gives 0.368 %.  'bend'
-moves half the nodes into the bend and doubles the other segments, so the turn's error
-there grows ~4x.  'mild' meets all three at N = 60 (turn 0.175 %).
+'mild' with drag_point = 'arc' meets all three of issue 15's targets (0.2 %, 1 %, 0.2 %)
+at N = 40 (observed order of its turn radius error 1.99 over N = 40..160); 'bend' with it
+just does (0.182 %, order 1.81 over N = 20..80).  A straight tow moves every node at one
+velocity, so the drag point changes nothing there.  With the chord's drag the turn's 0.2 %
+is out of reach of any grading at N = 40: its error is made along the whole line, with the
+same sign everywhere (grading-turn's budget: 0.11 % in the lowest eighth, about 0.04 % in
+each of the others; the body-end segment 0.03 %, the top one 0.004 %; a cable without
+inertia has the same error, so it is not the lumping of mass, added mass or centripetal
+load): the best grading for it (n ~ c^1/3 per region) gives 0.368 %.  Its cause is the
+chord midpoint: inside a turn its velocity, the mean of the two nodes', is off the arc
+midpoint's by L0^2 v'' / 8, towards the turn's centre, so every segment's drag is evaluated
+too slow; the arc stencil's own error is O(L0^4).  'bend' moves half the nodes into the
+bend and doubles the other segments, so the turn's error there grows ~4x.  'mild' with the
+chord meets all three at N = 60 (turn 0.175 %).  No grading implies drag_point = 'arc': the
+two are independent (the arc drag point helps every curved line, uniform too), and each
+option's results stay what they were.
 """
 
 from __future__ import annotations

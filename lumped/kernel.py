@@ -16,9 +16,11 @@ Per segment (forces lumped half to each end node), each law from steady/forces.p
 * hydrodynamic forces on the STRETCHED length ``L`` (docs/DERIVATION.md, section 6), evaluated on
   the relative velocity ``V = (v_j + v_{j+1})/2 - current``, the current taken at the depth of
   the segment's midpoint ``-(y_j + y_{j+1})/2`` when it has a profile (packing I_NCUR,
-  steady/current.py ``flow_at``; a point body: at its node's depth): normal drag ``f_n`` along
-  ``n = -V_perp / |V_perp|`` (Eqs. 22-26), tangential drag ``f_t tau`` (Eq. 27, signed), side
-  force ``f_s b`` with ``b = V x tau / |V x tau|`` (Eq. 28);
+  steady/current.py ``flow_at``; a point body: at its node's depth); with lumped.drag_point =
+  'arc' (packing I_ARC) both at the segment's ARC midpoint instead, the four-node stencil of
+  packing.drag_stencil (``_drag_point``; docs/sections.md, "The drag point"): normal drag
+  ``f_n`` along ``n = -V_perp / |V_perp|`` (Eqs. 22-26), tangential drag ``f_t tau`` (Eq. 27,
+  signed), side force ``f_s b`` with ``b = V x tau / |V x tau|`` (Eq. 28);
 * wet weight ``w L0`` (Eq. 13, per UNSTRETCHED length) along ``-y``;
 * Morison added mass ``m_a L0`` normal to the segment: half of ``m_a L0 (I - tau tau^T)`` goes
   into each end node's 3x3 mass matrix (per UNSTRETCHED length).
@@ -36,7 +38,9 @@ constant-coefficient laws on every segment (packing I_SIMPLE) and then the force
 at compile time, to their quadratic coefficients (no Reynolds number, no side force); else any
 array, and the laws of steady/forces.py are called per segment.  ``profile`` likewise: ``None``
 for a uniform current (the header's I_CURX..Z, compiled in as today), else prm, and the
-current is looked up per segment and per point body (``_flow``).  Two loops drive these
+current is looked up per segment and per point body (``_flow``).  ``arc`` likewise: ``None``
+for the chord midpoint (today's code), else prm (``_drag_point``: the stencil when prm's
+I_ARC says so).  Two loops drive these
 pieces over two storage layouts: ``rhs`` on (N+1, 3) arrays (the implicit stepper, the steady
 state, tensions, and RK4 beyond MAX_SOA_SEGMENTS) and run_block's structure-of-arrays block,
 whose passes LLVM vectorizes (see the section comment there).
