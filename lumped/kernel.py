@@ -118,15 +118,24 @@ def _arc_point(prm, r, v, n, j):
 
 
 @njit(inline="always")
-def _drag_point(arc, r, v, n, j):
+def _arc_on(arc):
+    """Whether the kernels evaluate the drag at the arc midpoint: False for arc None
+    (compiled away), else prm's I_ARC (a run-time test, once per right-hand side)."""
+    if arc is None:
+        return False
+    return arc[I_ARC] != 0.0
+
+
+@njit(inline="always")
+def _drag_point(arc, on, r, v, n, j):
     """Velocity (m/s) and height y (m) at which segment j's drag is evaluated (and the
     current looked up): its chord midpoint, (v_j + v_{j+1}) / 2 and (y_j + y_{j+1}) / 2,
-    when arc is None (compiled away) or prm[I_ARC] is 0; else its arc midpoint
+    when arc is None (compiled away) or on (_arc_on) is False; else its arc midpoint
     (_arc_point)."""
     if arc is None:
         return (0.5 * (v[j, 0] + v[j + 1, 0]), 0.5 * (v[j, 1] + v[j + 1, 1]),
                 0.5 * (v[j, 2] + v[j + 1, 2]), 0.5 * (r[j, 1] + r[j + 1, 1]))
-    if arc[I_ARC] == 0.0:
+    if not on:
         return (0.5 * (v[j, 0] + v[j + 1, 0]), 0.5 * (v[j, 1] + v[j + 1, 1]),
                 0.5 * (v[j, 2] + v[j + 1, 2]), 0.5 * (r[j, 1] + r[j + 1, 1]))
     return _arc_point(arc, r, v, n, j)
@@ -304,8 +313,9 @@ def _rhs(r, v, prm, acc, tension, general, profile=None, arc=None):
     t1y = 0.0
     t1z = 0.0
     h1 = 0.0
+    on = _arc_on(arc)
     for j in range(nseg):
-        mx, my, mz, yd = _drag_point(arc, r, v, nseg, j)
+        mx, my, mz, yd = _drag_point(arc, on, r, v, nseg, j)
         fx, fy, fz = _flow(profile, yd, cx, cy, cz)
         L, tx, ty, tz, eps, ten, ux, uy, uz, vt, px, py, pz = _seg_geom(
             r[j, 0], r[j, 1], r[j, 2], r[j + 1, 0], r[j + 1, 1], r[j + 1, 2],
