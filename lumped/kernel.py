@@ -118,6 +118,13 @@ def _arc_point(prm, r, v, n, j):
 
 
 @njit(inline="always")
+def _chord_point(r, v, j):
+    """Velocity (m/s) and height y (m) of segment j's chord midpoint."""
+    return (0.5 * (v[j, 0] + v[j + 1, 0]), 0.5 * (v[j, 1] + v[j + 1, 1]),
+            0.5 * (v[j, 2] + v[j + 1, 2]), 0.5 * (r[j, 1] + r[j + 1, 1]))
+
+
+@njit(inline="always")
 def _arc_on(arc):
     """Whether the kernels evaluate the drag at the arc midpoint: False for arc None
     (compiled away), else prm's I_ARC (a run-time test, once per right-hand side)."""
@@ -132,12 +139,10 @@ def _drag_point(arc, on, r, v, n, j):
     current looked up): its chord midpoint, (v_j + v_{j+1}) / 2 and (y_j + y_{j+1}) / 2,
     when arc is None (compiled away) or on (_arc_on) is False; else its arc midpoint
     (_arc_point)."""
-    if arc is None:
-        return (0.5 * (v[j, 0] + v[j + 1, 0]), 0.5 * (v[j, 1] + v[j + 1, 1]),
-                0.5 * (v[j, 2] + v[j + 1, 2]), 0.5 * (r[j, 1] + r[j + 1, 1]))
+    if arc is None:  # (pruned while typing: arc[...] below is not typed for None)
+        return _chord_point(r, v, j)
     if not on:
-        return (0.5 * (v[j, 0] + v[j + 1, 0]), 0.5 * (v[j, 1] + v[j + 1, 1]),
-                0.5 * (v[j, 2] + v[j + 1, 2]), 0.5 * (r[j, 1] + r[j + 1, 1]))
+        return _chord_point(r, v, j)
     return _arc_point(arc, r, v, n, j)
 
 

@@ -2,8 +2,8 @@
 drag_stencil): the stencil against polynomials it must reproduce, the default left as it
 was, issue 15's three N = 40 targets with grading 'mild' against the continuum (like with
 like), the error still O(N^-2), both steppers settling on the option's discrete steady state,
-exact restart and mirror symmetry with it, its linearization against dense differences, and
-bad input."""
+and bad input.  Exact restart and mirror symmetry with it: tests/test_sections.py; its
+linearization against dense differences: tests/test_equilibrium_steady.py."""
 
 from dataclasses import replace
 
@@ -138,83 +138,6 @@ def test_time_domain_settles_on_the_arc_steady_state(stepper):
                           curvature=1.0 / 40.0)
     # the option moved the steady state by far more than the settling tolerance (2.8 mm)
     assert np.abs(chord.r - eq.r).max() > 50 * 1e-6 * 30.0
-
-
-def _sim(turn, stepper="rk4", **kw):
-    raw = dict(TWO_SECTIONS, tow={"speed": 1.5, "turn_radius": 40.0, "turn": turn})
-    o = LumpedOptions(n_segments=15, initial="hanging", output_interval=0.5, stepper=stepper,
-                      max_time=kw.pop("max_time", 20.0), drag_point="arc", **kw)
-    return Simulation(build_system(raw).system,
-                      [Leg(kind="turn", radius=40.0, direction=turn, transition=2.0,
-                           duration=1e9)], o)
-
-
-def test_port_and_starboard_turns_mirror_with_arc():
-    a = _sim("port").run()
-    b = _sim("starboard").run()
-    assert a.status.reason == b.status.reason == "finished"
-    ra, rb = a.samples.r, b.samples.r
-    assert np.allclose(ra[..., 0], rb[..., 0], rtol=0.0, atol=1e-9 * 30.0)
-    assert np.allclose(ra[..., 1], rb[..., 1], rtol=0.0, atol=1e-9 * 30.0)
-    assert np.allclose(ra[..., 2], -rb[..., 2], rtol=0.0, atol=1e-9 * 30.0)
-    assert np.abs(ra[..., 2]).max() > 1.0
-
-
-@pytest.mark.parametrize("stepper", ["rk4", "implicit"])
-def test_restart_is_exact_with_arc(tmp_path, stepper):
-    full = _sim("port", stepper, max_time=14.0).run()
-    ck = tmp_path / "ck.npz"
-    first = _sim("port", stepper, max_time=8.2).run(checkpoint=ck)
-    assert first.status.reason == "finished" and 7.9 < first.t <= 8.2
-    second = Simulation.from_checkpoint(ck, max_time=14.0).run()
-    assert len(second.samples.t) > 5
-    assert np.array_equal(second.r, full.r) and np.array_equal(second.v, full.v)
-    k = np.searchsorted(full.samples.t, second.samples.t[0])
-    assert np.array_equal(second.samples.r, full.samples.r[k:])
-
-
-def test_linearization_with_arc_matches_dense_differences(fig5):
-    """The stability line's linearization with the arc drag point, against central
-    differences of the full right-hand side: the whole matrix, and the couplings of node i
-    to i +- 2 (the stencil's, outside the block-tridiagonal Jacobians) on their own scale."""
-    eq = E.equilibrium(fig5, options=LumpedOptions(n_segments=8, drag_point="arc"))
-    a = E.linearization(eq)
-    n = eq.n_segments
-    om, cz = eq.omega, eq.cz
-
-    def f(x):
-        q = eq.r.copy()
-        q[:n] = x[:3 * n].reshape(n, 3)
-        u = x[3 * n:].reshape(n, 3)
-        v = np.zeros_like(q)
-        E.set_rigid(q, v, om, cz, eq.speed)
-        v[:n] += u
-        acc = np.empty_like(q)
-        K.rhs(q, v, eq.disc.prm, acc, np.empty(n))
-        out = acc[:n].copy()
-        out[:, 0] += om * om * q[:n, 0] - 2 * om * u[:, 2]
-        out[:, 2] += om * om * (q[:n, 2] - cz) + 2 * om * u[:, 0]
-        return np.concatenate([u.ravel(), out.ravel()])
-
-    x0 = np.concatenate([eq.r[:n].ravel(), np.zeros(3 * n)])
-    d = np.zeros_like(a)
-    for j in range(6 * n):
-        h = 1e-5 if j < 3 * n else 1e-6
-        xp = x0.copy()
-        xp[j] += h
-        xm = x0.copy()
-        xm[j] -= h
-        d[:, j] = (f(xp) - f(xm)) / (2 * h)
-    assert np.abs(a - d).max() < 1e-5 * np.abs(d).max()
-    far = np.zeros((6 * n, 6 * n), bool)
-    for i in range(n):
-        for j in (i - 2, i + 2):
-            if 0 <= j < n:
-                for off in (0, 3 * n):
-                    far[3 * n + 3 * j:3 * n + 3 * j + 3, off + 3 * i:off + 3 * i + 3] = True
-    scale = np.abs(d[far]).max()
-    assert scale > 0.0
-    assert np.abs(a[far] - d[far]).max() < 1e-3 * scale
 
 
 def test_bad_drag_point_names_the_field():

@@ -60,8 +60,14 @@ def test_approaches_continuum_as_n_grows(fig5):
     assert errs[-1] < 1e-5 * fig5.cable.length
 
 
-def test_linearization_matches_dense_differences(fig5):
-    eq = E.equilibrium(fig5, 8)
+@pytest.mark.parametrize("drag_point", ["chord", "arc"])
+def test_linearization_matches_dense_differences(fig5, drag_point):
+    """Also with lumped.drag_point = 'arc': then the couplings of node i to i +- 2 (the
+    stencil's, outside the block-tridiagonal Jacobians: equilibrium.arc_couplings) are
+    checked on their own scale too."""
+    from towline.lumped.model import LumpedOptions
+
+    eq = E.equilibrium(fig5, options=LumpedOptions(n_segments=8, drag_point=drag_point))
     a = E.linearization(eq)
     n = eq.n_segments
     om, cz = eq.omega, eq.cz
@@ -90,6 +96,17 @@ def test_linearization_matches_dense_differences(fig5):
     # central differences are exact to ~h^2 curvature terms; the stiff axial entries
     # (EA / (m L0^2) ~ 1e3) dominate the scale
     assert np.abs(a - d).max() < 1e-5 * np.abs(d).max()
+    far = np.zeros_like(a, dtype=bool)  # rows of node j, columns of node i = j -+ 2
+    for i in range(n):
+        for j in (i - 2, i + 2):
+            if 0 <= j < n:
+                for off in (0, 3 * n):
+                    far[3 * n + 3 * j:3 * n + 3 * j + 3, off + 3 * i:off + 3 * i + 3] = True
+    scale = np.abs(d[far]).max()
+    if drag_point == "chord":
+        assert scale == 0.0 and np.all(a[far] == 0.0)
+    else:
+        assert scale > 0.0 and np.abs(a[far] - d[far]).max() < 1e-3 * scale
 
 
 def test_fig5_turn_is_stable(fig5):

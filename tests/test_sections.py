@@ -130,10 +130,12 @@ def _sim(turn, stepper="rk4", n=15, **kw):
                                  duration=1e9)], o)
 
 
-def test_port_and_starboard_turns_mirror_with_sections():
-    """A circular line (no lay): the starboard run is the port run mirrored in z."""
-    a = _sim("port").run()
-    b = _sim("starboard").run()
+@pytest.mark.parametrize("drag_point", ["chord", "arc"])
+def test_port_and_starboard_turns_mirror_with_sections(drag_point):
+    """A circular line (no lay): the starboard run is the port run mirrored in z (also with
+    lumped.drag_point = 'arc', whose one-sided stencils sit at the joint and the body)."""
+    a = _sim("port", drag_point=drag_point).run()
+    b = _sim("starboard", drag_point=drag_point).run()
     assert a.status.reason == b.status.reason == "finished"
     ra, rb = a.samples.r, b.samples.r
     assert np.allclose(ra[..., 0], rb[..., 0], rtol=0.0, atol=1e-9 * 30.0)
@@ -142,14 +144,15 @@ def test_port_and_starboard_turns_mirror_with_sections():
     assert np.abs(ra[..., 2]).max() > 1.0  # the turn did move the line sideways
 
 
+@pytest.mark.parametrize("drag_point", ["chord", "arc"])
 @pytest.mark.parametrize("stepper", ["rk4", "implicit"])
-def test_restart_is_exact_with_sections_and_inline_bodies(tmp_path, stepper):
+def test_restart_is_exact_with_sections_and_inline_bodies(tmp_path, stepper, drag_point):
     """Stopped at 8.2 s and continued: the same bits as one run to 14 s (blocks of 16
     samples, 8 s, here: the implicit stepper's steps restart at a block end, and the
-    checkpoint is written at one)."""
-    full = _sim("port", stepper, max_time=14.0).run()
+    checkpoint is written at one); with either lumped.drag_point."""
+    full = _sim("port", stepper, max_time=14.0, drag_point=drag_point).run()
     ck = tmp_path / "ck.npz"
-    first = _sim("port", stepper, max_time=8.2).run(checkpoint=ck)
+    first = _sim("port", stepper, max_time=8.2, drag_point=drag_point).run(checkpoint=ck)
     assert first.status.reason == "finished" and 7.9 < first.t <= 8.2
     second = Simulation.from_checkpoint(ck, max_time=14.0).run()
     assert len(second.samples.t) > 5
