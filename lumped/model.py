@@ -243,13 +243,16 @@ class Discretization:
     seg_props: dict | None = None
 
     def model_options(self) -> dict[str, Any]:
-        return {"segments": self.n_segments, "EA": self.EA,
+        mo = {"segments": self.n_segments, "EA": self.EA,
                 "EA_source": "default E=1e11 Pa * A (cable inextensible)" if self.EA_default
                 else "cable", "internal_damping_Ns": self.c_int,
                 "added_mass": "morison (normal to segment, per unstretched length)",
                 "drag_on": "stretched length", "current": list(self.current),
                 "current_profile": self.profile.to_dict() if self.profile is not None else None,
                 "omega_axial_max": self.omega_axial}
+        if self.prm[P.I_ARC] != 0.0:  # (a default run's metadata stays as it was)
+            mo["drag_point"] = "arc midpoint (lumped/packing.py drag_stencil)"
+        return mo
 
 
 def ea_of(system: System, opts: LumpedOptions, cable=None) -> tuple[float, bool]:
