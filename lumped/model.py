@@ -104,7 +104,7 @@ class LumpedOptions:
     drag_point: 'chord' (a segment's drag, side force and current at the mean of its two
       nodes' velocities and depths) or 'arc' (at its arc midpoint: a cubic through four
       nodes in unstretched arc length, one-sided near joints, in-line bodies and the ends,
-      packing.drag_stencil; with 'bend' it meets all three of issue 15's N = 40 targets,
+      packing.drag_stencil; with 'mild' it meets all three of issue 15's N = 40 targets,
       lumped/grading.py).  Not with a winch (payout or haul-in).
     """
 
@@ -244,12 +244,12 @@ class Discretization:
 
     def model_options(self) -> dict[str, Any]:
         mo = {"segments": self.n_segments, "EA": self.EA,
-                "EA_source": "default E=1e11 Pa * A (cable inextensible)" if self.EA_default
-                else "cable", "internal_damping_Ns": self.c_int,
-                "added_mass": "morison (normal to segment, per unstretched length)",
-                "drag_on": "stretched length", "current": list(self.current),
-                "current_profile": self.profile.to_dict() if self.profile is not None else None,
-                "omega_axial_max": self.omega_axial}
+              "EA_source": "default E=1e11 Pa * A (cable inextensible)" if self.EA_default
+              else "cable", "internal_damping_Ns": self.c_int,
+              "added_mass": "morison (normal to segment, per unstretched length)",
+              "drag_on": "stretched length", "current": list(self.current),
+              "current_profile": self.profile.to_dict() if self.profile is not None else None,
+              "omega_axial_max": self.omega_axial}
         if self.prm[P.I_ARC] != 0.0:  # (a default run's metadata stays as it was)
             mo["drag_point"] = "arc midpoint (lumped/packing.py drag_stencil)"
         return mo

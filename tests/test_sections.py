@@ -167,17 +167,20 @@ LAWS = {"constant": {},
                        "lay": "left"}}
 
 
+@pytest.mark.parametrize("drag_point", ["chord", "arc"])
 @pytest.mark.parametrize("laws", sorted(LAWS))
-def test_both_drivers_agree_with_sections(laws):
+def test_both_drivers_agree_with_sections(laws, drag_point):
     """The SoA block and the (N+1, 3) loop drive the same pieces: bit for bit with constant
-    coefficients, to round-off with the general laws (an in-line body with a sphere law)."""
+    coefficients, to round-off with the general laws (an in-line body with a sphere law);
+    with either lumped.drag_point."""
     raw = raw_line()
     raw["cable"].update(LAWS[laws])
     raw["inline"][0] = {"at": "20m", "diameter": "0.2m", "mass": 8.0,
                         "drag_coefficient": "sphere-morrison2013"}
     sim = Simulation(build_system(raw).system,
                      [Leg(kind="turn", radius=40.0, direction="port", duration=1e9)],
-                     LumpedOptions(n_segments=20, initial="hanging", stepper="rk4"),
+                     LumpedOptions(n_segments=20, initial="hanging", stepper="rk4",
+                                   drag_point=drag_point),
                      compare=False)  # the RK4 grid: these are the RK4 block drivers
     prm = sim.disc.prm
     assert K.simple_laws(prm) == (laws == "constant")
@@ -188,7 +191,7 @@ def test_both_drivers_agree_with_sections(laws):
              np.zeros(12, dtype=np.int64))
         r, v = sim.r.copy(), sim.v.copy()
         res = fn(r, v, 0.0, 0, 1000, sim.dt, 100, prm, sim.path.pieces, sim.path.table,
-                 sim.path.y0, *o, K.law_arg(prm))
+                 sim.path.y0, *o, K.law_arg(prm), None, None, K.arc_arg(prm))
         assert res == (K.OK, 1000, 10)
         outs.append((r, v, o))
     (r1, v1, o1), (r2, v2, o2) = outs
