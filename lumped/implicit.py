@@ -281,6 +281,7 @@ def tension_blocks(r, v, prm, kr, kv):
     Zero where the segment is slack (T = 0: the tension-only kink, taken one-sided).
     Allocation-free (it runs at every Newton stage of the stepper)."""
     n = r.shape[0] - 1
+    l0dot = prm[P.I_L0DOT]
     for j in range(n):
         ea = prm[P.seg(n, P.G_EA) + j]
         cl = prm[P.seg(n, P.G_CL) + j]
@@ -297,6 +298,8 @@ def tension_blocks(r, v, prm, kr, kv):
         t2 = d2 / L
         eps = L * il0 - 1.0
         ldot = t0 * w0 + t1 * w1 + t2 * w2
+        if j == n - 1:  # the winch's top segment: damping on its strain rate (kernel.py
+            ldot -= L * il0 * l0dot  # _top_tension; l0dot 0 for a line of fixed length)
         ten = axial_tension(eps, ldot, ea, cl)
         if ten <= 0.0:
             for a in range(3):
@@ -306,6 +309,8 @@ def tension_blocks(r, v, prm, kr, kv):
             continue
         # g = (EA/L0) tau + (c_int/L0) (dv - ldot tau) / L
         c1 = ea * il0
+        if j == n - 1:  # d/dDelta of -(L / L0) dL0/dt in the strain rate
+            c1 -= cl * il0 * l0dot
         c2 = cl / L
         g0 = c1 * t0 + c2 * (w0 - ldot * t0)
         g1 = c1 * t1 + c2 * (w1 - ldot * t1)
@@ -858,6 +863,9 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
     hp = 0.0
     have_prev = False  # vp, accp: the previous step's start (for the predictor)
     hcap = ist[S_HCAP]  # step cap after a Newton failure, relaxed by 1.05 per accepted step
+    t_rej = math.nan  # the last rejected step: its start (s), size (s) and error
+    h_rej = 0.0
+    e_rej = 0.0
     while t < t_end - 1e-12 * max(1.0, abs(t_end)):
         if h > hmax:
             h = hmax
@@ -868,7 +876,16 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
         if t + hs >= t_end - 1e-9 * hs:
             hs = t_end - t
             last = True
+        # the winch's schedule is piecewise smooth (lumped/winch.py): end the step on its next
+        # kink instead of stepping across it (the jump spoils the error estimate: rejections)
+        kink = False
+        tk = K.winch_kink(winch, t)
+        if tk < t + hs and not (last and tk > t_end - 1e-9 * hs):
+            hs = tk - t
+            kink = True
+            last = False
         if not have_jac:
+            K.winch_prm(psoft, winch, t)  # the winch's top segment now (EA, c_int stay 0)
             soft_jacobians(r, v, prm, psoft, acc0, s_lo_r, s_di_r, s_up_r, s_lo_v, s_di_v,
                            s_up_v, True, False, 0.0)
             ist[S_NJAC] += 1
@@ -954,6 +971,16 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
         fac = min(4.0, max(0.2, fac))
         if err > 1.0:
             ist[S_REJECT] += 1
+            if t == t_rej and hs < h_rej and err < e_rej:
+                # rejected again: the error fell as h^q with q from the two tries, not as the
+                # h^3 the controller assumes (after a jump in the forcing's derivatives, the
+                # winch's acceleration ramp (lumped/winch.py), q is ~1: h^3 took four tries)
+                q = math.log(e_rej / err) / math.log(h_rej / hs)
+                if q < 3.0:
+                    fac = max(0.2, 0.9 * err ** (-1.0 / max(q, 1.0)))
+            t_rej = t
+            h_rej = hs
+            e_rej = err
             h = hs * min(0.9, fac)
             if h < hmin:
                 code = K.BLOWUP_NAN
@@ -1011,9 +1038,9 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
             hcap *= 1.05
         if slow:
             have_jac = False
-        if not last:
+        if not (last or kink):
             h = hs * fac
-        else:
+        else:  # a step cut short (block end, a kink) does not shrink the next
             h = max(h, hs * fac) if hs < h else hs * fac
     ist[S_H] = h
     ist[S_HCAP] = hcap

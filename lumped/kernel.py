@@ -796,6 +796,26 @@ def _top_ratio_typed(winch, t0, t1):
     return impl
 
 
+def winch_kink(winch, t):
+    """The next kink of the winch's schedule after t (s) (lumped/winch.py next_kink): inf
+    for winch None."""
+    if winch is None:
+        return math.inf
+    return WI.next_kink(winch, t)
+
+
+@overload(winch_kink)
+def _winch_kink_typed(winch, t):
+    if _no_winch(winch):
+        def impl(winch, t):
+            return math.inf
+        return impl
+
+    def impl(winch, t):
+        return WI.next_kink(winch, t)
+    return impl
+
+
 def winch_prm(prm, winch, t):
     """The winch's state at time t (s) into prm (lumped/winch.py apply); nothing for winch
     None (the (N+1, 3) loops and the implicit stepper)."""

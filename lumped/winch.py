@@ -122,6 +122,9 @@ EDGE = 1e-9
 #: BALANCE_ITER iterations
 BALANCE_TOL = 1e-6
 BALANCE_ITER = 8
+#: s, a schedule piece starting this close after a step's start is taken as passed already
+#: (next_kink): a step that landed on a kink ends a rounding error off it
+KINK_GAP = 1e-9
 
 
 @njit(inline="always")
@@ -205,6 +208,20 @@ def _deployed1(wch, t):
 @njit
 def _deployed_rate(wch, t):
     return deployed(wch, t)
+
+
+@njit(inline="always")
+def next_kink(wch, t):
+    """The first time (s) later than t + KINK_GAP where the schedule's next piece starts
+    (the winch's rate or acceleration jumps there: D(t) is only piecewise smooth), or inf
+    if none does.  The implicit stepper ends a step there (lumped/implicit.py run_block):
+    a step across the kink has its error estimate spoilt by the jump and is rejected."""
+    p = int(wch[W_NP])
+    for k in range(p):
+        t0 = wch[N_WHDR + N_WCOL * k]
+        if t0 > t + KINK_GAP:
+            return t0
+    return math.inf
 
 
 # ----------------------------------------------------------------------------- schedule
