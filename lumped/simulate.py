@@ -86,6 +86,49 @@ class _BlockEnd:
     r: np.ndarray
     v: np.ndarray
     ist: np.ndarray | None
+    winch: tuple | None = None  # the winch's line there (lumped/winch.py WinchRun.snapshot)
+
+
+class _Buffers:
+    """A batch's sample buffers: positions (m), velocities (m/s), tensions (N) and global
+    steps of up to rows samples of a line of n nodes.  With a winch (n: the stream's node
+    count, lumped/winch.py) a batch goes on across a node going in or out: each block is
+    stepped into buffers of the line's own node count (kernel()), then put into the batch's
+    rows padded as WinchRun.pad does, with each sample's node count and top tension."""
+
+    def __init__(self, rows: int, n: int, winch: bool):
+        self.r = np.zeros((rows, n, 3))
+        self.v = np.zeros((rows, n, 3))
+        self.ten = np.zeros((rows, n - 1))
+        self.step = np.zeros(rows, dtype=np.int64)
+        self.nodes = np.zeros(rows, dtype=np.int64) if winch else None
+        self.top = np.zeros(rows) if winch else None
+        self._own: dict[int, tuple] = {}
+
+    def kernel(self, s1: int, cap: int, n: int) -> tuple:
+        """The four arrays a stepper writes the samples of a block into (from row s1, cap
+        rows; n: the line's node count)."""
+        if self.nodes is None:
+            return (self.r[s1:s1 + cap], self.v[s1:s1 + cap], self.ten[s1:s1 + cap],
+                    self.step[s1:s1 + cap])
+        if n not in self._own:
+            self._own[n] = (np.zeros((cap, n, 3)), np.zeros((cap, n, 3)),
+                            np.zeros((cap, n - 1)), np.zeros(cap, dtype=np.int64))
+        return self._own[n]
+
+    def put(self, s1: int, ns: int, own: tuple) -> None:
+        """A winch run's block: its ns samples (in own, from kernel()) to rows s1.."""
+        if self.nodes is None:
+            return
+        r, v, ten, step = own
+        n = r.shape[1]
+        b = slice(s1, s1 + ns)
+        self.r[b, :n], self.r[b, n:] = r[:ns], r[:ns, n - 1:n]
+        self.v[b, :n], self.v[b, n:] = v[:ns], v[:ns, n - 1:n]
+        self.ten[b, :n - 1], self.ten[b, n - 1:] = ten[:ns], 0.0
+        self.step[b] = step[:ns]
+        self.nodes[b] = n
+        self.top[b] = top_tension_at_vehicle(ten[:ns])
 
 
 def _version() -> str:
@@ -460,7 +503,10 @@ class Simulation:
                              for i, lg in enumerate(self.path.legs)])
 
     # -- samples
-    def _make_block(self, steps, rr, vv, tt) -> SampleBlock:
+    def _make_block(self, steps, rr, vv, tt, nodes=None, top=None) -> SampleBlock:
+        """The samples at the global steps (k,) from positions rr, velocities vv (k, n, 3)
+        and tensions tt (k, n - 1); with a winch, rows already padded to the stream's nodes
+        come with their node counts and top tensions (nodes, top: _Buffers)."""
         k = len(steps)
         t = self.t_origin + steps.astype(np.float64) * self.dt
         st = np.empty((k, 10))
@@ -482,8 +528,8 @@ class Simulation:
             th = np.arctan2(-dn[:, :, 2], dn[:, :, 0])
             lag[turn] = np.sign(kt) * np.sum(_wrap(np.diff(th, axis=1)), axis=1)
         depth = vp[:, 1] - rr[:, 0, 1]
-        top = top_tension_at_vehicle(tt)
-        nd = np.full(k, rr.shape[1], dtype=np.int64)
+        top = top_tension_at_vehicle(tt) if top is None else top.copy()
+        nd = np.full(k, rr.shape[1], dtype=np.int64) if nodes is None else nodes.copy()
         if self.winch is not None:
             w = self.winch
             dl = w.deployed(t)
@@ -693,16 +739,13 @@ class Simulation:
         compile0 = compile_seconds()
         o = self.options
         cap = self.grid.samples_per_block
-        # the most blocks in a batch (with a winch a batch also ends before the block that
-        # puts a node in or takes one out: _step_blocks)
+        # the most blocks in a batch (with a winch nodes go in or out between its blocks:
+        # _step_blocks)
         nb = max(1, BATCH_SAMPLES // cap)
 
-        def buffers(n):  # the kernels' sample buffers for nb blocks of a line of n nodes
-            return (np.zeros((nb * cap, n, 3)), np.zeros((nb * cap, n, 3)),
-                    np.zeros((nb * cap, n - 1)), np.zeros(nb * cap, dtype=np.int64),
-                    np.zeros(n - 1))
-
-        out_r, out_v, out_t, out_s, ten = buffers(self.r.shape[0])
+        # the sample buffers of a batch of nb blocks (with a winch: of the stream's nodes)
+        buf = _Buffers(nb * cap, self.n_stream, self.winch is not None)
+        ten = np.zeros(self.r.shape[0] - 1)
         ist0 = self.ist.copy() if self.ist is not None else None
         checkpoint_error = None
 
@@ -754,14 +797,12 @@ class Simulation:
                         wr = self.winch
                         if wr is not None:  # nodes in or out at the top, then a block that
                             # ends where the next one goes in or out
-                            changed, self.r, self.v, self.ist = wr.resize(
+                            _, self.r, self.v, self.ist = wr.resize(
                                 self.t_origin + self.step * self.dt, self.r, self.v,
                                 self.ist, self.stepper)
-                            if changed:
-                                out_r, out_v, out_t, out_s, ten = buffers(self.r.shape[0])
                             nsteps = wr.steps(self.t_origin, self.step, nsteps, self.dt)
-                        ends = self._step_blocks(nsteps, nb, cap, out_r, out_v, out_t, out_s)
-                        code, stop, kept = self._block_ends(ends, out_r, out_v, out_t, out_s)
+                        ends = self._step_blocks(nsteps, nb, cap, buf)
+                        code, stop, kept = self._block_ends(ends, buf)
                         t_now = self.t_origin + self.step * self.dt
                         sink_error = None
                         if kept is not None:
@@ -853,11 +894,14 @@ class Simulation:
         return self.grid.next_block(self.path.t_end, self.options.max_time,
                                     self.stepper.tol(self.ist) is not None)
 
-    def _step_blocks(self, nsteps, nb, cap, out_r, out_v, out_t, out_s) -> list[_BlockEnd]:
+    def _step_blocks(self, nsteps, nb, cap, buf: _Buffers) -> list[_BlockEnd]:
         """Step up to nb blocks, the first of nsteps steps, each one stepper call exactly as
         if its samples were handled before the next (its samples at the next cap rows of the
-        out arrays); stop early at a blow-up, where the run stops (_next_block), at the
-        block the next leg starts in or after BATCH_SECONDS of wall time.  Returns each block's end (_BlockEnd: the state there)."""
+        buffers); stop early at a blow-up, where the run stops (_next_block), at the
+        block the next leg starts in or after BATCH_SECONDS of wall time.  With a winch,
+        nodes go in or out between two blocks of a batch as between batches (WinchRun.resize:
+        the stepping is the same).  Returns each block's end (_BlockEnd: the state there,
+        before a node goes in or out)."""
         ends: list[_BlockEnd] = []
         s1 = 0
         w0 = time.perf_counter()
@@ -867,30 +911,32 @@ class Simulation:
         t_next = starts[0] if starts and math.isfinite(starts[0]) else math.inf
         while True:
             wr = self.winch
+            own = buf.kernel(s1, cap, self.r.shape[0])
             code, done, ns = self.stepper.advance(
                 self.r, self.v, self.t_origin, self.step, nsteps, self.dt, self.k_out,
-                self.prm, self.path.pieces, self.path.table, self.path.y0,
-                out_r[s1:s1 + cap], out_v[s1:s1 + cap], out_t[s1:s1 + cap],
-                out_s[s1:s1 + cap], self.ist, None if wr is None else wr.wch)
+                self.prm, self.path.pieces, self.path.table, self.path.y0, *own, self.ist,
+                None if wr is None else wr.wch)
             self.step += done
             if wr is not None:  # prm and the line at the state's time (at this block end)
                 wr.sync(self.t_origin + self.step * self.dt)
+                buf.put(s1, ns, own)
             s1 += ns
             ends.append(_BlockEnd(code, s1, self.step, self.r.copy(), self.v.copy(),
-                                  None if self.ist is None else self.ist.copy()))
+                                  None if self.ist is None else self.ist.copy(),
+                                  None if wr is None else wr.snapshot()))
             if code != K.OK or len(ends) >= nb or time.perf_counter() - w0 > BATCH_SECONDS \
                     or self.t_origin + self.step * self.dt >= t_next:
                 return ends
             nsteps = self._next_block()
             if nsteps <= 0:
                 return ends
-            if wr is not None:  # nodes go in or out between batches: the buffers' node count
-                if wr.needs_resize(self.t_origin + self.step * self.dt):
-                    return ends
+            if wr is not None:  # nodes in or out, then a block that ends where the next go
+                _, self.r, self.v, self.ist = wr.resize(
+                    self.t_origin + self.step * self.dt, self.r, self.v, self.ist,
+                    self.stepper)
                 nsteps = wr.steps(self.t_origin, self.step, nsteps, self.dt)
 
-    def _block_ends(self, ends, out_r, out_v, out_t, out_s
-                    ) -> tuple[int, str, SampleBlock | None]:
+    def _block_ends(self, ends, buf: _Buffers) -> tuple[int, str, SampleBlock | None]:
         """The samples of the stepped blocks (one SampleBlock), then block by
         block, with the state set to that block's end: its samples to the history, and at a
         block end the convergence decision (_decide_block_end).  A decision that changes how
@@ -899,15 +945,17 @@ class Simulation:
         Returns (the last block's stepper code, the verdict that ends the run or '', the
         samples kept or None)."""
         ns = ends[-1].samples
-        steps = out_s[:ns].copy()
-        batch = self._make_block(steps, out_r[:ns], out_v[:ns], out_t[:ns]) if ns else None
+        steps = buf.step[:ns].copy()
+        batch = (self._make_block(steps, buf.r[:ns], buf.v[:ns], buf.ten[:ns],
+                                  None if buf.nodes is None else buf.nodes[:ns],
+                                  None if buf.top is None else buf.top[:ns]) if ns else None)
         runs = self._history(batch, steps) if ns else []
         s0 = 0
         code, stop = K.OK, ""
         for e in ends:
             self.r, self.v, self.ist, self.step, code = e.r, e.v, e.ist, e.step, e.code
             if self.winch is not None and len(ends) > 1:  # prm and the line at this end
-                self.winch.sync(self.t_origin + self.step * self.dt)
+                self.winch.restore_snapshot(e.winch, self.t_origin + self.step * self.dt)
             path0, tol0 = self.path, self.stepper.tol(self.ist)
             if e.samples > s0:
                 self._add_history(batch, runs, s0, e.samples)

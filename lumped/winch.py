@@ -588,16 +588,28 @@ class WinchRun:
     def deployed(self, t) -> np.ndarray:
         return deployed_py(self.wch, t)
 
+    def snapshot(self) -> tuple:
+        """The line as it is (with its packing and winch array), for restore_snapshot: a
+        batch of blocks (lumped/simulate.py) may put nodes in or out after a block whose end
+        a decision then makes the state again."""
+        return self.line, self.prm, self.wch
+
+    def restore_snapshot(self, snap: tuple, t: float) -> None:
+        """The line of a snapshot(), at time t (s) (sync: the top segment of t)."""
+        self.line, self.prm, self.wch = snap
+        self.sync(t)
+
     def sync(self, t: float) -> None:
         """prm and the line's top segment at time t (s), after a block (the winch array's
         D_fix is the line's: the segments below the top stay as they were packed)."""
         apply_at(self.prm, self.wch, t)
         self.line.L0[-1] = _deployed1(self.wch, float(t)) - self.wch[W_DFIX]
 
-    def _change(self, d: float) -> int:
+    def _change(self, d: float, packed: bool = False) -> int:
         """+1 if the top segment at the deployed length d (m) is past its upper bound (a node
-        goes in), -1 if below its lower one and node N-1 may go (a node goes out), else 0."""
-        top = self.line.top_of(d)
+        goes in), -1 if below its lower one and node N-1 may go (a node goes out), else 0.
+        packed: the line is the one wch was packed for (its D_fix, not a sum again)."""
+        top = d - self.wch[W_DFIX] if packed else self.line.top_of(d)
         if top > self.line.hi:
             return 1
         if top < self.line.lo and not self.line.special_top():
@@ -605,15 +617,14 @@ class WinchRun:
         return 0
 
     def needs_resize(self, t: float) -> bool:
-        """True if resize() at time t (s) would insert or remove a node (lumped/simulate.py
-        ends a batch of blocks there: the kernels' buffers have the node count of a batch)."""
+        """True if resize() at time t (s) would insert or remove a node."""
         return self._change(_deployed1(self.wch, float(t))) != 0
 
     def resize(self, t: float, r, v, ist, stepper):
         """Insert or remove nodes at the top until the top segment is within its bounds at
         time t (s): (changed, r, v, ist) with the stepper's carried state resized."""
         d, rate = _deployed_rate(self.wch, float(t))
-        if self._change(d) == 0:
+        if self._change(d, packed=True) == 0:  # (between blocks: mostly so)
             return False, r, v, ist
         from .kernel import rhs
 
