@@ -304,11 +304,12 @@ def _rhs(r, v, prm, acc, tension, general, profile=None, arc=None):
         acc[i, 2] += gz
     l0dot = prm[I_L0DOT]
     mdot = prm[I_MDOT]
-    if mdot != 0.0:  # the winch's momentum flux on node N-1 (lumped/winch.py)
-        i = nseg - 1
-        acc[i, 0] += mdot * (v[nseg, 0] - v[i, 0])
-        acc[i, 1] += mdot * (v[nseg, 1] - v[i, 1])
-        acc[i, 2] += mdot * (v[nseg, 2] - v[i, 2])
+    if mdot != 0.0:  # the winch's momentum flux on node N-1 (lumped/winch.py): the new
+        i = nseg - 1  # cable leaves the drum at v_N - (dD/dt) (r_N - r_{N-1}) / L0_top
+        f = l0dot * prm[seg(nseg, G_IL0) + i]
+        acc[i, 0] += mdot * ((v[nseg, 0] - f * (r[nseg, 0] - r[i, 0])) - v[i, 0])
+        acc[i, 1] += mdot * ((v[nseg, 1] - f * (r[nseg, 1] - r[i, 1])) - v[i, 1])
+        acc[i, 2] += mdot * ((v[nseg, 2] - f * (r[nseg, 2] - r[i, 2])) - v[i, 2])
     eps_max = -1.0
     # upper-node load of segment j - 1 (b) and its tangent (t1) and added-mass half (h1)
     bx = 0.0
@@ -735,7 +736,8 @@ def _winch_soa_typed(nseg, B, prm, winch, t):
 
 def thrust_soa(nseg, B, prm, winch):
     """After the segment pass: the top segment's tension on its strain rate (_top_tension)
-    and the winch's momentum flux I_MDOT (v_N - v_{N-1}) (N) added to its H row (H of segment
+    and the winch's momentum flux I_MDOT (v_d - v_{N-1}) (N; v_d the drum's cable velocity,
+    _rhs) added to its H row (H of segment
     N-1 goes to node N-1 and to the prescribed vehicle node only); nothing for winch None."""
     if winch is not None:
         _thrust_soa_impl(nseg, B, prm)
@@ -752,10 +754,11 @@ def _thrust_soa_impl(nseg, B, prm):
     B[W_TEN + j] = _top_tension(L, tx, ty, tz, eps, B[Y_VX + j], B[Y_VY + j], B[Y_VZ + j],
                                 B[Y_VX + j + 1], B[Y_VY + j + 1], B[Y_VZ + j + 1], prm, nseg,
                                 prm[I_L0DOT])
-    md = prm[I_MDOT]
-    B[W_HX + j] += md * (B[Y_VX + nseg] - B[Y_VX + j])
-    B[W_HY + j] += md * (B[Y_VY + nseg] - B[Y_VY + j])
-    B[W_HZ + j] += md * (B[Y_VZ + nseg] - B[Y_VZ + j])
+    md = prm[I_MDOT]  # at the drum's cable velocity (_rhs)
+    f = prm[I_L0DOT] * prm[seg(nseg, G_IL0) + j]
+    B[W_HX + j] += md * ((B[Y_VX + nseg] - f * (B[Y_RX + nseg] - B[Y_RX + j])) - B[Y_VX + j])
+    B[W_HY + j] += md * ((B[Y_VY + nseg] - f * (B[Y_RY + nseg] - B[Y_RY + j])) - B[Y_VY + j])
+    B[W_HZ + j] += md * ((B[Y_VZ + nseg] - f * (B[Y_RZ + nseg] - B[Y_RZ + j])) - B[Y_VZ + j])
 
 
 @overload(thrust_soa)

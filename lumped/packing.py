@@ -22,7 +22,8 @@ I_LREF         m        mean unstretched segment length (scale of finite differe
 I_NCUR         -        k, rows of the current's profile (0: the uniform I_CURX..Z)
 I_MDOT         kg/s     cable mass the top free node N-1 gains per second from the winch
                         (lumped/winch.py; 0 for a line of fixed length): it feels the
-                        momentum flux I_MDOT (v_N - v_{N-1})
+                        momentum flux I_MDOT (v_d - v_{N-1}), v_d the drum's cable
+                        velocity v_N - I_L0DOT (r_N - r_{N-1}) / L0_top
 I_L0DOT        m/s      rate of change of the top segment's unstretched length (the winch's
                         dD/dt; 0 for a fixed line): its Kelvin-Voigt damping acts on the
                         strain rate, (dL/dt - (L / L0) dL0/dt) / L0 (lumped/kernel.py)

@@ -13,11 +13,14 @@ mass from ``D(t)`` (:func:`apply`, lumped/packing.py layout):
   lumped/model.py);
 * node N-1's mass ``m_{N-1} = (its fixed part) + m L0 / 2`` and its mass-matrix constants;
 * I_MDOT = ``m (dD/dt) / 2`` (kg/s): the cable mass that node N-1 gains per second.  New cable
-  leaves the drum with the tow point's velocity ``v_N``, so node N-1 feels the momentum flux
-  ``I_MDOT (v_N - v_{N-1})`` (N; lumped/kernel.py): with the other half of the top segment's
-  mass on the prescribed vehicle node, the line gains momentum ``m (dD/dt) v_N``, exactly what
-  the paid-out cable carries.  Hauling in (dD/dt < 0) takes mass away at the same velocity.
-  (The fluid's added mass is not the cable's: it brings no momentum.)
+  leaves the drum with the cable's velocity there, ``v_d = v_N - (dD/dt) (r_N - r_{N-1}) /
+  L0_top`` (:func:`drum_velocity`: the tow point's velocity less the payout along the top
+  segment), so node N-1 feels the momentum flux ``I_MDOT (v_d - v_{N-1})`` (N;
+  lumped/kernel.py): with the other half of the top segment's mass on the prescribed vehicle
+  node, the line gains momentum ``m (dD/dt) v_d``, exactly what the paid-out cable carries,
+  at the velocity the node bookkeeping below gives the vehicle node's share.  Hauling in
+  (dD/dt < 0) takes mass away at the same velocity.  (The fluid's added mass is not the
+  cable's: it brings no momentum.)
 * I_L0DOT = ``dD/dt``: the top segment's internal damping acts on its strain rate,
   ``d(L/L0)/dt = (dL/dt - (L/L0) dL0/dt) / L0`` (as MoorDyn's line damping does when its
   unstretched length changes): paying out at speed u lengthens the segment at about u with
@@ -60,9 +63,9 @@ insertion.  Moving only the new node to its own balance stretches both new segme
 square of the move (the line then sheds the extra tension); moving every node keeps the
 tensions continuous.  The mass and the momentum are untouched (only positions move).
 If Newton does not converge in BALANCE_ITER iterations the nodes stay where the change put
-them.  (The kernels' momentum flux I_MDOT (v_N - v_{N-1}) takes new cable as leaving at v_N;
-on the drum's cable velocity it would differ by I_MDOT (dD/dt) (L / L0) t, m (dD/dt)^2 / 2
-along the line: 0.18 N in examples/payout-turn.toml against ~700 N of top tension.)
+them.  (The kernels' momentum flux takes new cable at the same drum velocity; on v_N it
+differed by I_MDOT (dD/dt) (L / L0) t, m (dD/dt)^2 / 2 along the line: 0.18 N in
+examples/payout-turn.toml against ~700 N of top tension.)
 
 Blocks end where the top length leaves ``[L_nom, 2 L_nom]`` (:func:`steps_in_range`, on the
 run's own time grid), and the node is inserted or removed between blocks: the kernels see a
@@ -194,9 +197,14 @@ def schedule_array(pieces: np.ndarray) -> np.ndarray:
 
 
 def deployed_py(wch: np.ndarray, t) -> np.ndarray:
-    """D (m) at the times t (s), (k,), from Python."""
+    """D (m) at the times t (s), (k,), from Python: deployed()'s arithmetic on arrays (a
+    kernel call per time cost ~1 ms per batch of samples)."""
     t = np.atleast_1d(np.asarray(t, dtype=float))
-    return np.array([_deployed1(wch, float(x)) for x in t])
+    p = int(wch[W_NP])
+    rows = wch[N_WHDR:N_WHDR + N_WCOL * p].reshape(p, N_WCOL)
+    k = np.maximum(np.searchsorted(rows[:, 0], t, side="right") - 1, 0)
+    tau = np.maximum(t - rows[k, 0], 0.0)
+    return rows[k, 1] + tau * (rows[k, 2] + 0.5 * rows[k, 3] * tau)
 
 
 @njit
