@@ -298,9 +298,10 @@ def tension_blocks(r, v, prm, kr, kv):
         t2 = d2 / L
         eps = L * il0 - 1.0
         ldot = t0 * w0 + t1 * w1 + t2 * w2
-        if j == n - 1:  # the winch's top segment: damping on its strain rate (kernel.py
-            ldot -= L * il0 * l0dot  # _top_tension; l0dot 0 for a line of fixed length)
-        ten = axial_tension(eps, ldot, ea, cl)
+        lde = ldot  # the winch's top segment: damping on its strain rate (kernel.py
+        if j == n - 1:  # _top_tension; l0dot 0 for a line of fixed length)
+            lde -= L * il0 * l0dot
+        ten = axial_tension(eps, lde, ea, cl)
         if ten <= 0.0:
             for a in range(3):
                 for b in range(3):
@@ -778,7 +779,9 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
     Newton's matrix is ``I - d h A_v - (d h)^2 A_r`` (3x3 blocks, block Thomas, O(N)).
     Local error: e = h (E1 K1 + E2 K2 + E3 K3) filtered by (I - d h J)^-1 (the same
     factorization), measured in RMS over the free nodes as |e_r| and h |e_v| against
-    tol * length; accepted if <= 1, h <- h min(4, max(0.2, 0.9 err^-1/3)).
+    tol * length; accepted if <= 1, h <- h min(4, max(0.2, 0.9 err^-1/3)); a second
+    rejection of the same step takes err^(-1/q), q (1 to 3) the order in h the two tries
+    show.  With a winch (lumped/winch.py) a step ends on its schedule's next kink.
     Newton matrix: the analytic axial blocks are re-assembled at every stage's predictor and
     again when Newton slows (_stage); the soft blocks (colored differences) are kept from
     step to step and refreshed when Newton is slow or fails (then the step is retried; a

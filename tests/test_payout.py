@@ -479,3 +479,76 @@ def test_a_node_put_in_leaves_every_acceleration_as_it_was(stepper):
     np.testing.assert_array_equal(r[-1], sim.r[-1])
     assert ten0[n - 2] < ten1[n - 1] < ten1[n] < ten0[n - 1] * 1.02
     assert np.max(np.abs(r[:n] - sim.r[:n])) < 0.01 * wr.line.l_nom  # small moves
+
+
+def _paying_out_line():
+    """A line paying out at 1 m/s, prm at t = 0 (its top segment's length and rate set), its
+    tow point moving away along the top segment at the payout speed (the top segment taut:
+    its damping acts on the strain rate, lumped/winch.py)."""
+    from towline.lumped import packing as P
+
+    sim = _sim([Leg(kind="straight", duration=40.0, payout_rate=1.0)], "implicit")
+    wr = sim.winch
+    WI.apply_at(wr.prm, wr.wch, 0.0)
+    n = sim.line.n
+    r, v = sim.r.copy(), sim.v.copy()
+    d = r[n] - r[n - 1]
+    v[n] += wr.prm[P.I_L0DOT] * d / np.linalg.norm(d)
+    return wr.prm, n, r, v
+
+
+def test_the_momentum_flux_takes_new_cable_at_the_drum_velocity():
+    """The kernels' momentum flux on node N-1 is I_MDOT (v_d - v_{N-1}) with v_d the cable's
+    velocity where it leaves the drum (lumped/winch.py drum_velocity), the velocity the node
+    bookkeeping gives the vehicle node's share: not the tow point's v_N."""
+    from towline.lumped import packing as P
+    from towline.lumped.implicit import mass_blocks
+    from towline.lumped.kernel import rhs
+
+    prm, n, r, v = _paying_out_line()
+    v[:-1] += 0.1 * np.random.default_rng(3).standard_normal((n, 3))
+    rate = float(prm[P.I_L0DOT])
+    assert rate == 1.0 and prm[P.I_MDOT] > 0.0
+    acc1, acc0, ten = np.empty_like(r), np.empty_like(r), np.empty(n)
+    rhs(r, v, prm, acc1, ten)
+    p0 = prm.copy()
+    p0[P.I_MDOT] = 0.0
+    rhs(r, v, p0, acc0, ten)
+    mb = np.empty((n, 3, 3))
+    mass_blocks(r, prm, mb)
+    flux = mb[n - 1] @ (acc1[n - 1] - acc0[n - 1])  # N
+    l0 = float(P.seg_slice(prm, P.G_L0)[n - 1])
+    want = prm[P.I_MDOT] * (WI.drum_velocity(r[n - 1], r[n], v[n], l0, rate) - v[n - 1])
+    np.testing.assert_allclose(flux, want, rtol=1e-9, atol=1e-12)
+    np.testing.assert_array_equal(acc1[:n - 1], acc0[:n - 1])
+
+
+def test_the_newton_matrix_differentiates_the_winch_top_tension():
+    """The implicit stepper's analytic axial blocks (lumped/implicit.py tension_blocks) of
+    the top segment include the winch's strain-rate term (lumped/kernel.py _top_tension):
+    they equal central differences of its tension force T tau in the segment vector and in
+    its rate.  (Without the term T, hence T / L, was off by c_int dD/dt / L0.)"""
+    from towline.lumped.implicit import tension_blocks
+    from towline.lumped.kernel import tensions
+
+    prm, n, r, v = _paying_out_line()
+
+    def force(r, v):
+        ten = np.empty(n)
+        tensions(r, v, prm, ten)
+        d = r[n] - r[n - 1]
+        return ten[n - 1] * d / np.linalg.norm(d)
+
+    assert np.linalg.norm(force(r, v)) > 100.0  # taut
+    kr, kv = np.zeros((n, 3, 3)), np.zeros((n, 3, 3))
+    tension_blocks(r, v, prm, kr, kv)
+    for x, k, h in ((r, kr, 1e-5), (v, kv, 1e-5)):
+        col = np.empty((3, 3))
+        for b in range(3):
+            xp, xm = x.copy(), x.copy()
+            xp[n, b] += h
+            xm[n, b] -= h
+            args_p = (xp, v) if x is r else (r, xp)
+            args_m = (xm, v) if x is r else (r, xm)
+            col[:, b] = (force(*args_p) - force(*args_m)) / (2.0 * h)
+        np.testing.assert_allclose(k[n - 1], col, rtol=0, atol=1e-6 * np.abs(col).max())
