@@ -117,7 +117,9 @@ if "numba.np.arraymath" not in sys.modules:
 import numba  # noqa: E402  (must come after NUMBA_CACHE_DIR is set)
 from numba.core import event as _event  # noqa: E402
 from numba.core import types as _types  # noqa: E402
+from numba.core.caching import FunctionCache  # noqa: E402
 from numba.core.registry import CPUDispatcher  # noqa: E402
+from numba.core.runtime import nrt as _nrt  # noqa: E402
 
 # numba reads NUMBA_CACHE_DIR once, when numba.core.config is first imported: a module that
 # imported numba before this one (lumped/kernel.py needs numba.types, for example) left it
@@ -156,6 +158,27 @@ class _TypeDispatcher(CPUDispatcher):
         return super()._compile_for_args(*args, **kws)
 
 
+class _LoadCache(FunctionCache):
+    """numba's per-kernel disk cache, loading without the compiler's set-up.
+
+    numba's ``Cache.load_overload`` starts with ``target_context.refresh()``: at the first
+    load of a process that imports some 40 of numba's implementation modules (numba.cpython.*,
+    numba.np.*, numba.typed, numba.experimental, ...) and installs their typing and lowering
+    registries, ~0.19 CPU s of a warm ``towline steady``, which only compiling uses: a load
+    unpickles the kernel's descriptors and environments (importing the modules they name) and
+    links its object code, which needs numba's runtime (NRT) symbols and nothing else.  So a
+    load here initializes the runtime only (``rtsys.initialize``, what refresh does first; ~20
+    ms) and loads; the loaded machine code is the same bytes.  Compiling still refreshes:
+    numba's compiler calls ``refresh()`` itself before typing anything (``CompilerBase``
+    in numba.core.compiler), so a cache miss, or a kernel compiled later in the process, gets the
+    full set-up then."""
+
+    def load_overload(self, sig, target_context):
+        _nrt.rtsys.initialize(target_context)
+        with self._guard_against_spurious_io_errors():
+            return self._load_overload(sig, target_context)
+
+
 #: kernel name (module.qualname, as :func:`kernel_name`) -> a function that waits until a
 #: second process has compiled it into the cache (filled by towline/precompile.py)
 PENDING: dict = {}
@@ -169,6 +192,8 @@ def kernel_name(fn) -> str:
 def _typed(disp):
     if type(disp) is CPUDispatcher:
         disp.__class__ = _TypeDispatcher
+    if type(getattr(disp, "_cache", None)) is FunctionCache:
+        disp._cache.__class__ = _LoadCache
     return disp
 
 
