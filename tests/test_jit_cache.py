@@ -93,3 +93,28 @@ def test_the_chosen_dir_holds_even_when_numba_was_imported_first(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                          check=True, cwd=tmp_path)
     assert out.stdout.split() == ["True", "True"], out.stdout + out.stderr
+
+
+def test_a_cache_load_skips_the_compilers_set_up_and_compiling_after_it_works(tmp_path):
+    """A kernel loaded from the cache (towline/jit.py _LoadCache) does not import numba's
+    implementation registries (numba.typed's dictionary, for one: only compiling needs them);
+    a kernel compiled afterwards in the same process, calling the loaded one and using what
+    those registries implement (a typed dict, np.linalg), still compiles and runs, since
+    numba's compiler sets them up itself."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    warm = "from towline.steady import forces as F; print(F.cd_paper(100.0))"
+    subprocess.run([sys.executable, "-c", warm], env=env, capture_output=True, text=True,
+                   check=True, cwd=tmp_path)
+    code = ("import sys\n"
+            "import numpy as np\n"
+            "from towline.steady import forces as F\n"
+            "print(F.cd_paper(100.0), 'numba.typed.dictimpl' in sys.modules)\n"
+            "import numba\n"
+            "@numba.njit\n"
+            "def later(re):\n"
+            "    d = {1: F.cd_paper(re)}\n"
+            "    return d[1] + np.linalg.norm(np.ones(4))\n"
+            "print(later(100.0), 'numba.typed.dictimpl' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True, cwd=tmp_path)
+    assert out.stdout.split() == ["1.5", "False", "3.5", "True"], out.stdout + out.stderr
