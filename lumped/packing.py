@@ -116,25 +116,25 @@ B_NODE, B_W, B_LAW, B_CDA, B_DREF, B_CLA = range(6)
 N_BODY_FIELDS = 6
 
 
-@njit(inline="always")
+@njit(inline="always", python=True)
 def seg(n, f):
     """Offset of per-segment field f (G_*) in prm for n segments."""
     return N_HDR + f * n
 
 
-@njit(inline="always")
+@njit(inline="always", python=True)
 def node(n, f):
     """Offset of per-node field f (N_*) in prm for n segments."""
     return N_HDR + N_SEG_FIELDS * n + f * n
 
 
-@njit(inline="always")
+@njit(inline="always", python=True)
 def body(n, k):
     """Offset of point body k's record in prm for n segments."""
     return N_HDR + (N_SEG_FIELDS + N_NODE_FIELDS) * n + N_BODY_FIELDS * k
 
 
-@njit(inline="always")
+@njit(inline="always", python=True)
 def cur_table(n, nb):
     """Offset of the current's profile table in prm for n segments and nb point bodies."""
     return body(n, nb)

@@ -37,7 +37,7 @@ RE_N_MAX = 1.0e5
 _S_CONST = -0.077215665
 
 
-@njit
+@njit(python=True)
 def net_weight_per_length(m, g, rho, area):
     """Net weight of cable in the fluid per unit length (N/m), Eq. (13): w = m g - rho g A.
 
@@ -176,7 +176,7 @@ def body_drag(speed, rho, mu, law, cda, d_ref):
     return 0.5 * rho * cda * v * v
 
 
-@njit
+@njit(python=True)
 def quadratic_drag_coefficients(d, rho, cd, ct_law, ct):
     """The constant-coefficient laws as coefficients: (k_n, k_t) (kg/m^2) with
     f_n = k_n V_n^2 (CD_CONSTANT, Eq. 22 with a constant C_D: k_n = (1/2) rho d C_D) and

@@ -496,7 +496,10 @@ def _scan_grid(lo: float, hi: float, n_log: int, n_lin: int) -> np.ndarray:
                         np.linspace(lo if lo > 0.0 else hi / n_lin, hi, n_lin)])
     if lo == 0.0:
         g = np.concatenate([g, lo_pos * np.geomspace(1e-3, 1.0, 4)])
-    return np.unique(g)
+    # sorted, each value once: what np.unique gives, without importing numpy.ma (~20 ms of
+    # a warm `towline steady`, which np.unique imports to rule out a masked array)
+    g = np.sort(g)
+    return g[np.concatenate([[True], g[1:] != g[:-1]])]
 
 
 def _find_roots(st: _Setup, options: SolveOptions, counter: list[int]):

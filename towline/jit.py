@@ -189,24 +189,40 @@ def kernel_name(fn) -> str:
     return f"{fn.__module__.removeprefix('towline.')}.{fn.__qualname__}"
 
 
-def _typed(disp):
+class _PythonCallDispatcher(_TypeDispatcher):
+    """A kernel that compiled code calls (inlined or linked in, as any other) but that Python
+    calls as the plain Python function it is: ``njit(python=True)``.  For a few lines of
+    arithmetic on scalars called a handful of times from Python (the packing's offsets, a
+    force law's coefficients), loading the compiled code from the cache costs ~2 ms a kernel
+    (its own object file linked, a library and an environment built) for microseconds of
+    work.  The Python function does the same IEEE operations in the same order (numba
+    compiles without fastmath, so no reassociation or fused multiply-add), so it returns the
+    same numbers."""
+
+    def __call__(self, *args, **kws):
+        return self.py_func(*args, **kws)
+
+
+def _typed(disp, python=False):
     if type(disp) is CPUDispatcher:
-        disp.__class__ = _TypeDispatcher
+        disp.__class__ = _PythonCallDispatcher if python else _TypeDispatcher
     if type(getattr(disp, "_cache", None)) is FunctionCache:
         disp._cache.__class__ = _LoadCache
     return disp
 
 
-def njit(*args, **kwargs):
+def njit(*args, python=False, **kwargs):
     """numba.njit with cache=True by default (fastmath off: results must be reproducible) and
-    one specialization per argument type (:class:`_TypeDispatcher`)."""
+    one specialization per argument type (:class:`_TypeDispatcher`).  ``python=True``: calls
+    from Python run the Python function (:class:`_PythonCallDispatcher`), for tiny scalar
+    kernels whose compiled code only their compiled callers need."""
     kwargs.setdefault("cache", True)
     if args and callable(args[0]) and len(args) == 1 and not kwargs.get("_sig"):
-        return _typed(numba.njit(cache=kwargs["cache"])(args[0]))
+        return _typed(numba.njit(cache=kwargs["cache"])(args[0]), python)
     deco = numba.njit(*args, **kwargs)
     if isinstance(deco, CPUDispatcher):  # njit(signature, ...)(fn) returns the decorator
-        return _typed(deco)
-    return lambda fn: _typed(deco(fn))
+        return _typed(deco, python)
+    return lambda fn: _typed(deco(fn), python)
 
 
 # ----------------------------------------------------------------------------- compile report

@@ -23,7 +23,6 @@ import copy
 import dataclasses
 import math
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -369,6 +368,8 @@ def load_toml(path: str | Path) -> tuple[dict[str, Any], str]:
         raise InputError("scenario", str(path), f"a UTF-8 text file (byte {e.start} is "
                                                 f"{e.object[e.start:e.start + 1]!r}, not "
                                                 "UTF-8)") from None
+    import tomllib  # here: a run without a scenario file does not pay its import
+
     try:
         return tomllib.loads(text), text
     except tomllib.TOMLDecodeError as e:
