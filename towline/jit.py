@@ -203,26 +203,52 @@ class _PythonCallDispatcher(_TypeDispatcher):
         return self.py_func(*args, **kws)
 
 
-def _typed(disp, python=False):
+class _LazyCache:
+    """A kernel's disk cache (:class:`_LoadCache`), made when the dispatcher first needs it:
+    when Python calls the kernel, or a compile types a call to it.  numba makes each
+    dispatcher's cache at decoration time (the source file's time stamp, the cache folder
+    created and probed with a temporary file: ~0.1 ms a kernel); a warm run imports ~100
+    kernels and calls ~15 from Python, the rest being in their callers' compiled code."""
+
+    __slots__ = ("_py_func", "_real")
+
+    def __init__(self, py_func):
+        self._py_func = py_func
+        self._real = None
+
+    def _made(self) -> _LoadCache:
+        if self._real is None:
+            self._real = _LoadCache(self._py_func)
+        return self._real
+
+    def __getattr__(self, name):  # load_overload, save_overload, flush, cache_path, ...
+        return getattr(self._made(), name)
+
+
+def _typed(disp, python=False, cache=True):
     if type(disp) is CPUDispatcher:
         disp.__class__ = _PythonCallDispatcher if python else _TypeDispatcher
-    if type(getattr(disp, "_cache", None)) is FunctionCache:
+    if type(disp._cache) is FunctionCache:  # made by numba (an eagerly compiled signature)
         disp._cache.__class__ = _LoadCache
+    elif cache:
+        disp._cache = _LazyCache(disp.py_func)
     return disp
 
 
 def njit(*args, python=False, **kwargs):
-    """numba.njit with cache=True by default (fastmath off: results must be reproducible) and
-    one specialization per argument type (:class:`_TypeDispatcher`).  ``python=True``: calls
-    from Python run the Python function (:class:`_PythonCallDispatcher`), for tiny scalar
-    kernels whose compiled code only their compiled callers need."""
-    kwargs.setdefault("cache", True)
+    """numba.njit with cache=True by default (fastmath off: results must be reproducible),
+    the cache made on first use (:class:`_LazyCache`), and one specialization per argument
+    type (:class:`_TypeDispatcher`).  ``python=True``: calls from Python run the Python
+    function (:class:`_PythonCallDispatcher`), for tiny scalar kernels whose compiled code
+    only their compiled callers need."""
+    cache = kwargs.pop("cache", True)
     if args and callable(args[0]) and len(args) == 1 and not kwargs.get("_sig"):
-        return _typed(numba.njit(cache=kwargs["cache"])(args[0]), python)
-    deco = numba.njit(*args, **kwargs)
+        return _typed(numba.njit(cache=False)(args[0]), python, cache)
+    # with a signature numba compiles at decoration time: it makes the cache itself then
+    deco = numba.njit(*args, cache=cache and bool(args), **kwargs)
     if isinstance(deco, CPUDispatcher):  # njit(signature, ...)(fn) returns the decorator
-        return _typed(deco, python)
-    return lambda fn: _typed(deco(fn), python)
+        return _typed(deco, python, cache)
+    return lambda fn: _typed(deco(fn), python, cache)
 
 
 # ----------------------------------------------------------------------------- compile report
