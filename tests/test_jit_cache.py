@@ -95,26 +95,54 @@ def test_the_chosen_dir_holds_even_when_numba_was_imported_first(tmp_path):
     assert out.stdout.split() == ["True", "True"], out.stdout + out.stderr
 
 
+KERNELS = """
+import numpy as np
+from towline.jit import njit
+
+
+@njit
+def ramp(n):
+    a = np.zeros(n)  # environments of numba.np.arrayobj in the cached kernel
+    for i in range(n):
+        a[i] = 0.5 * i
+    return a
+"""
+
+LATER = """
+import numpy as np
+from towline.jit import njit
+from kernels import ramp
+
+
+@njit
+def later(n):
+    d = {1: ramp(n).sum()}  # a typed dict: what the compiler's set-up registers
+    return d[1] + np.linalg.norm(np.ones(4)) + np.empty(n).shape[0]
+"""
+
+
 def test_a_cache_load_skips_the_compilers_set_up_and_compiling_after_it_works(tmp_path):
-    """A kernel loaded from the cache (towline/jit.py _LoadCache) does not import numba's
-    implementation registries (numba.typed's dictionary, for one: only compiling needs them);
-    a kernel compiled afterwards in the same process, calling the loaded one and using what
-    those registries implement (a typed dict, np.linalg), still compiles and runs, since
-    numba's compiler sets them up itself."""
+    """A kernel loaded from the cache (towline/jit.py _LoadCache) imports neither numba's
+    implementation registries (numba.typed's dictionary, for one: only compiling needs them)
+    nor numba.np.arrayobj, whose environments a kernel using np.zeros has; a kernel compiled
+    afterwards in the same process, calling the loaded one and using what those registries
+    implement (a typed dict, np.linalg, np.empty), compiles, runs and is cached, and a third
+    process loads both."""
+    (tmp_path / "kernels.py").write_text(KERNELS)
+    (tmp_path / "later_mod.py").write_text(LATER)
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
-    warm = "from towline.steady import forces as F; print(F.cd_paper(100.0))"
-    subprocess.run([sys.executable, "-c", warm], env=env, capture_output=True, text=True,
-                   check=True, cwd=tmp_path)
-    code = ("import sys\n"
-            "import numpy as np\n"
-            "from towline.steady import forces as F\n"
-            "print(F.cd_paper(100.0), 'numba.typed.dictimpl' in sys.modules)\n"
-            "import numba\n"
-            "@numba.njit\n"
-            "def later(re):\n"
-            "    d = {1: F.cd_paper(re)}\n"
-            "    return d[1] + np.linalg.norm(np.ones(4))\n"
-            "print(later(100.0), 'numba.typed.dictimpl' in sys.modules)\n")
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                         check=True, cwd=tmp_path)
-    assert out.stdout.split() == ["1.5", "False", "3.5", "True"], out.stdout + out.stderr
+
+    def run(code):
+        return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                              text=True, check=True, cwd=tmp_path).stdout.split()
+
+    probe = "print(*(m in sys.modules for m in ('numba.typed.dictimpl', 'numba.np.arrayobj')))\n"
+    assert run("import sys\nfrom kernels import ramp\nprint(ramp(4).sum())\n" + probe) == \
+        ["3.0", "True", "True"]  # compiled here
+    assert run("import sys\nfrom kernels import ramp\nprint(ramp(4).sum())\n" + probe) == \
+        ["3.0", "False", "False"]  # loaded: no set-up, no arrayobj
+    assert run("import sys\nfrom kernels import ramp\nprint(ramp(4).sum())\n"
+               "from later_mod import later\nprint(later(4), ramp(5).sum())\n" + probe) == \
+        ["3.0", "9.0", "5.0", "True", "True"]  # compiled after a load
+    assert run("import sys\nfrom later_mod import later\nprint(later(4))\n" + probe) == \
+        ["9.0", "False", "False"]  # both loaded

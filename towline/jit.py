@@ -117,6 +117,7 @@ if "numba.np.arraymath" not in sys.modules:
 import numba  # noqa: E402  (must come after NUMBA_CACHE_DIR is set)
 from numba.core import event as _event  # noqa: E402
 from numba.core import types as _types  # noqa: E402
+from numba.core import environment as _environment  # noqa: E402
 from numba.core.caching import FunctionCache  # noqa: E402
 from numba.core.registry import CPUDispatcher  # noqa: E402
 from numba.core.runtime import nrt as _nrt  # noqa: E402
@@ -168,15 +169,46 @@ class _LoadCache(FunctionCache):
     unpickles the kernel's descriptors and environments (importing the modules they name) and
     links its object code, which needs numba's runtime (NRT) symbols and nothing else.  So a
     load here initializes the runtime only (``rtsys.initialize``, what refresh does first; ~20
-    ms) and loads; the loaded machine code is the same bytes.  Compiling still refreshes:
+    ms) and loads (the environments of numba's own modules without importing them:
+    :func:`_rebuild_env`); the loaded machine code is the same bytes.  Compiling still refreshes:
     numba's compiler calls ``refresh()`` itself before typing anything (``CompilerBase``
     in numba.core.compiler), so a cache miss, or a kernel compiled later in the process, gets the
     full set-up then."""
 
     def load_overload(self, sig, target_context):
         _nrt.rtsys.initialize(target_context)
-        with self._guard_against_spurious_io_errors():
-            return self._load_overload(sig, target_context)
+        # (numba's compiler lock is held: no other load runs meanwhile)
+        _environment._rebuild_env = _rebuild_env
+        try:
+            with self._guard_against_spurious_io_errors():
+                return self._load_overload(sig, target_context)
+        finally:
+            _environment._rebuild_env = _NUMBA_REBUILD_ENV
+
+
+_NUMBA_REBUILD_ENV = _environment._rebuild_env
+
+
+def _rebuild_env(modname, consts, env_name):
+    """numba.core.environment._rebuild_env (what unpickling a cached kernel's environments
+    calls), except for an environment of one of numba's own implementation modules not
+    imported yet.  numba makes the environment's globals the module's dict, importing the
+    module: a kernel using np.zeros or np.empty has environments of numba.np.arrayobj, whose
+    import (with numba.cpython.unicode and the rest it imports) is ~45 ms of a warm
+    ``towline steady``.  Compiled nopython code never reads those globals (only object mode
+    does, numba.core.pylowering; numba's implementations are all nopython); numba itself
+    reads only ``__name__`` from them, to cache an environment again.  So such an
+    environment gets ``{"__name__": modname}`` for globals, its constants as numba's."""
+    if modname in sys.modules or not modname.startswith("numba."):
+        return _NUMBA_REBUILD_ENV(modname, consts, env_name)
+    env = _environment.lookup_environment(env_name)
+    if env is not None:
+        return env
+    env = _environment.Environment({"__name__": modname})
+    env.consts[:] = consts
+    env.env_name = env_name
+    _environment.Environment._memo[env_name] = env
+    return env
 
 
 #: kernel name (module.qualname, as :func:`kernel_name`) -> a function that waits until a
