@@ -124,7 +124,8 @@ def later(n):
 def test_a_cache_load_skips_the_compilers_set_up_and_compiling_after_it_works(tmp_path):
     """A kernel loaded from the cache (towline/jit.py _LoadCache) imports neither numba's
     implementation registries (numba.typed's dictionary, for one: only compiling needs them)
-    nor numba.np.arrayobj, whose environments a kernel using np.zeros has; a kernel compiled
+    nor numba.np.arrayobj, whose environments a kernel using np.zeros has, and does not
+    compile numba's runtime library (its functions are in the kernel's code); a kernel compiled
     afterwards in the same process, calling the loaded one and using what those registries
     implement (a typed dict, np.linalg, np.empty), compiles, runs and is cached, and a third
     process loads both."""
@@ -136,13 +137,15 @@ def test_a_cache_load_skips_the_compilers_set_up_and_compiling_after_it_works(tm
         return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                               text=True, check=True, cwd=tmp_path).stdout.split()
 
-    probe = "print(*(m in sys.modules for m in ('numba.typed.dictimpl', 'numba.np.arrayobj')))\n"
+    probe = ("from numba.core.runtime import nrt\n"
+             "print(*(m in sys.modules for m in ('numba.typed.dictimpl', 'numba.np.arrayobj')),"
+             " nrt.rtsys._init)\n")
     assert run("import sys\nfrom kernels import ramp\nprint(ramp(4).sum())\n" + probe) == \
-        ["3.0", "True", "True"]  # compiled here
+        ["3.0", "True", "True", "True"]  # compiled here
     assert run("import sys\nfrom kernels import ramp\nprint(ramp(4).sum())\n" + probe) == \
-        ["3.0", "False", "False"]  # loaded: no set-up, no arrayobj
+        ["3.0", "False", "False", "False"]  # loaded: no set-up, no arrayobj, no NRT library
     assert run("import sys\nfrom kernels import ramp\nprint(ramp(4).sum())\n"
                "from later_mod import later\nprint(later(4), ramp(5).sum())\n" + probe) == \
-        ["3.0", "9.0", "5.0", "True", "True"]  # compiled after a load
+        ["3.0", "9.0", "5.0", "True", "True", "True"]  # compiled after a load
     assert run("import sys\nfrom later_mod import later\nprint(later(4))\n" + probe) == \
-        ["9.0", "False", "False"]  # both loaded
+        ["9.0", "False", "False", "False"]  # both loaded

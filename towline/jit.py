@@ -120,6 +120,8 @@ from numba.core import types as _types  # noqa: E402
 from numba.core import environment as _environment  # noqa: E402
 from numba.core.caching import FunctionCache  # noqa: E402
 from numba.core.registry import CPUDispatcher  # noqa: E402
+from llvmlite import binding as _llvm  # noqa: E402
+from numba.core.runtime import _nrt_python as _nrt_c  # noqa: E402
 from numba.core.runtime import nrt as _nrt  # noqa: E402
 
 # numba reads NUMBA_CACHE_DIR once, when numba.core.config is first imported: a module that
@@ -165,18 +167,22 @@ class _LoadCache(FunctionCache):
     numba's ``Cache.load_overload`` starts with ``target_context.refresh()``: at the first
     load of a process that imports some 40 of numba's implementation modules (numba.cpython.*,
     numba.np.*, numba.typed, numba.experimental, ...) and installs their typing and lowering
-    registries, ~0.19 CPU s of a warm ``towline steady``, which only compiling uses: a load
-    unpickles the kernel's descriptors and environments (importing the modules they name) and
-    links its object code, which needs numba's runtime (NRT) symbols and nothing else.  So a
-    load here initializes the runtime only (``rtsys.initialize``, what refresh does first; ~20
-    ms) and loads (the environments of numba's own modules without importing them:
-    :func:`_rebuild_env`); the loaded machine code is the same bytes.  Compiling still refreshes:
-    numba's compiler calls ``refresh()`` itself before typing anything (``CompilerBase``
-    in numba.core.compiler), so a cache miss, or a kernel compiled later in the process, gets the
-    full set-up then."""
+    registries, ~0.19 CPU s of a warm ``towline steady``, which only compiling uses; and it
+    initializes numba's runtime (NRT), compiling the runtime's own LLVM functions (~25 ms).
+    A load unpickles the kernel's descriptors and environments and links its object code,
+    which needs the runtime's C functions as symbols (:func:`_runtime_symbols`) and nothing
+    else: every compiled kernel has the runtime's LLVM functions linked into its own object
+    code (numba.core.cpu ``CPUContext.post_lowering``); only a kernel with calls left
+    unresolved at its compile (recursion) needs the runtime's library at load, and then gets
+    numba's whole initialization (:func:`_needs_runtime_library`).  The environments of
+    numba's own modules are rebuilt without importing them (:func:`_rebuild_env`).  The
+    loaded machine code is the same bytes.  Compiling still sets everything up: numba's
+    compiler calls ``refresh()`` itself before typing anything (``CompilerBase`` in
+    numba.core.compiler), so a cache miss, or a kernel compiled later in the process, gets
+    the full set-up then."""
 
     def load_overload(self, sig, target_context):
-        _nrt.rtsys.initialize(target_context)
+        _runtime_symbols()
         # (numba's compiler lock is held: no other load runs meanwhile)
         _environment._rebuild_env = _rebuild_env
         try:
@@ -184,6 +190,47 @@ class _LoadCache(FunctionCache):
                 return self._load_overload(sig, target_context)
         finally:
             _environment._rebuild_env = _NUMBA_REBUILD_ENV
+
+    def _load_overload(self, sig, target_context):  # numba's, with the runtime check
+        if not self._enabled:
+            return None
+        key = self._index_key(sig, target_context.codegen())
+        data = self._cache_file.load(key)
+        if data is not None:
+            if _needs_runtime_library(data):
+                _nrt.rtsys.initialize(target_context)
+            data = self._impl.rebuild(target_context, data)
+        return data
+
+
+_SYMBOLS_ADDED = []
+
+
+def _runtime_symbols() -> None:
+    """The runtime's C functions as symbols for the linker: the first part of numba's
+    ``rtsys.initialize`` (numba.core.runtime.nrt), without compiling its LLVM functions;
+    numba's own initialization, at the first compile, adds them again (the same
+    addresses) and compiles those."""
+    if _SYMBOLS_ADDED or _nrt.rtsys._init:
+        return
+    if numba.config.NRT_STATS:
+        _nrt_c.memsys_enable_stats()
+    for py_name, address in _nrt_c.c_helpers.items():
+        _llvm.add_symbol(py_name if py_name.startswith("_") else "NRT_" + py_name, address)
+    _SYMBOLS_ADDED.append(True)
+
+
+def _needs_runtime_library(payload) -> bool:
+    """Whether a cached kernel (numba's CompileResult payload; its library is
+    ``(name, 'object', (object code, bitcode))``) needs the runtime's compiled library to
+    load: when it is not object code, or has calls left unresolved at its compile, which
+    numba points at the runtime's abort function (numba.core.codegen ``RuntimeLinker``)."""
+    try:
+        _name, kind, (obj, bitcode) = payload[0]
+    except (TypeError, ValueError):
+        return True
+    marker = b".numba.unresolved$"
+    return kind != "object" or marker in obj or marker in bitcode
 
 
 _NUMBA_REBUILD_ENV = _environment._rebuild_env
