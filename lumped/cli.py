@@ -544,30 +544,11 @@ def _output_units(args, sim):
                        us=case_in_us_units(sim.scenario_name, sim.scenario_text))
 
 
-#: Python's cyclic garbage collector during `towline simulate`: its first threshold (Python's
-#: default 700 allocations).  A warm run allocates millions of short-lived objects on top of
-#: the large heap numba, llvmlite and pyarrow leave behind; at the default the collector ran
-#: ~140 times in a default run, two of them full passes over that heap, ~0.1 CPU s in all
-#: (benchmarks/bench_warm_phases.py "garbage collection").  The run's objects are freed by
-#: reference counting; the few cycles it makes are still collected, in fewer passes.
-GC_THRESHOLD0 = 10_000
-
-
 def cmd_simulate(args, sinks_hook=None) -> int:
     """Handler of `towline simulate`; sinks_hook(args, meta) -> list of sinks (default
-    _make_sinks).  Every input and output path is checked before anything is computed."""
-    import gc
-
-    # the heap so far (the imports) is left out of the collector's passes, and they come
-    # less often (GC_THRESHOLD0); both undone at the end (the command may run in-process)
-    old = gc.get_threshold()
-    gc.freeze()
-    gc.set_threshold(GC_THRESHOLD0, *old[1:])
-    try:
-        return _cmd_simulate(args, sinks_hook)
-    finally:
-        gc.set_threshold(*old)
-        gc.unfreeze()
+    _make_sinks).  Every input and output path is checked before anything is computed.
+    (The garbage collector's settings: towline/cli.py GC_THRESHOLD0.)"""
+    return _cmd_simulate(args, sinks_hook)
 
 
 def _cmd_simulate(args, sinks_hook) -> int:
