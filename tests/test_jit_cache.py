@@ -124,8 +124,9 @@ def later(n):
 def test_a_cache_load_skips_the_compilers_set_up_and_compiling_after_it_works(tmp_path):
     """A kernel loaded from the cache (towline/jit.py _LoadCache) imports neither numba's
     implementation registries (numba.typed's dictionary, for one: only compiling needs them)
-    nor numba.np.arrayobj, whose environments a kernel using np.zeros has, and does not
-    compile numba's runtime library (its functions are in the kernel's code); a kernel compiled
+    nor numba.np.arrayobj, whose environments a kernel using np.zeros has, does not compile
+    numba's runtime library (its functions are in the kernel's code) and does not parse the
+    kernel's LLVM bitcode (only linking it into a caller needs it); a kernel compiled
     afterwards in the same process, calling the loaded one and using what those registries
     implement (a typed dict, np.linalg, np.empty), compiles, runs and is cached, and a third
     process loads both."""
@@ -142,8 +143,10 @@ def test_a_cache_load_skips_the_compilers_set_up_and_compiling_after_it_works(tm
              " nrt.rtsys._init)\n")
     assert run("import sys\nfrom kernels import ramp\nprint(ramp(4).sum())\n" + probe) == \
         ["3.0", "True", "True", "True"]  # compiled here
-    assert run("import sys\nfrom kernels import ramp\nprint(ramp(4).sum())\n" + probe) == \
-        ["3.0", "False", "False", "False"]  # loaded: no set-up, no arrayobj, no NRT library
+    lazy = "print(next(iter(ramp.overloads.values())).library._shared_module is None)\n"
+    assert run("import sys\nfrom kernels import ramp\nprint(ramp(4).sum())\n" + probe + lazy) \
+        == ["3.0", "False", "False", "False", "True"]  # loaded: no set-up, no arrayobj, no
+    # NRT library, its bitcode not parsed
     assert run("import sys\nfrom kernels import ramp\nprint(ramp(4).sum())\n"
                "from later_mod import later\nprint(later(4), ramp(5).sum())\n" + probe) == \
         ["3.0", "9.0", "5.0", "True", "True", "True"]  # compiled after a load

@@ -19,6 +19,7 @@ from __future__ import annotations
 import hashlib
 import os
 import shutil
+import struct
 import sys
 import tempfile
 import threading
@@ -118,6 +119,7 @@ import numba  # noqa: E402  (must come after NUMBA_CACHE_DIR is set)
 from numba.core import event as _event  # noqa: E402
 from numba.core import types as _types  # noqa: E402
 from numba.core import environment as _environment  # noqa: E402
+from numba.core.codegen import JITCodeLibrary  # noqa: E402
 from numba.core.caching import FunctionCache  # noqa: E402
 from numba.core.registry import CPUDispatcher  # noqa: E402
 from llvmlite import binding as _llvm  # noqa: E402
@@ -175,21 +177,25 @@ class _LoadCache(FunctionCache):
     code (numba.core.cpu ``CPUContext.post_lowering``); only a kernel with calls left
     unresolved at its compile (recursion) needs the runtime's library at load, and then gets
     numba's whole initialization (:func:`_needs_runtime_library`).  The environments of
-    numba's own modules are rebuilt without importing them (:func:`_rebuild_env`).  The
-    loaded machine code is the same bytes.  Compiling still sets everything up: numba's
+    numba's own modules are rebuilt without importing them (:func:`_rebuild_env`), and the
+    kernel's library is made without parsing its LLVM bitcode until a compile links it
+    (:class:`_LoadedLibrary`).  The loaded machine code is the same bytes.  Compiling still sets everything up: numba's
     compiler calls ``refresh()`` itself before typing anything (``CompilerBase`` in
     numba.core.compiler), so a cache miss, or a kernel compiled later in the process, gets
     the full set-up then."""
 
     def load_overload(self, sig, target_context):
         _runtime_symbols()
-        # (numba's compiler lock is held: no other load runs meanwhile)
+        # (numba's compiler lock is held: no other load, or compile, runs meanwhile)
+        codegen = target_context.codegen()
         _environment._rebuild_env = _rebuild_env
+        codegen._library_class = _LoadedLibrary
         try:
             with self._guard_against_spurious_io_errors():
                 return self._load_overload(sig, target_context)
         finally:
             _environment._rebuild_env = _NUMBA_REBUILD_ENV
+            del codegen._library_class  # numba's class attribute again
 
     def _load_overload(self, sig, target_context):  # numba's, with the runtime check
         if not self._enabled:
@@ -201,6 +207,76 @@ class _LoadCache(FunctionCache):
                 _nrt.rtsys.initialize(target_context)
             data = self._impl.rebuild(target_context, data)
         return data
+
+
+class _LoadedLibrary(JITCodeLibrary):
+    """numba's code library of a kernel loaded from the cache, its LLVM bitcode parsed when a
+    compile first links it.
+
+    A cached kernel is its object code (the machine code, linked into the process) and its
+    optimized LLVM module as bitcode, which numba needs only to link the kernel into a
+    caller compiled later (``_get_module_for_linking``) -- yet numba's ``_unserialize``
+    parses it at every load, and walks its functions and globals for the names it defines
+    (``JitEngine._load_defined_symbols``, a few llvmlite calls per symbol): 60-70 % of a
+    load, ~0.14 CPU s of a warm default ``towline simulate``.  Here the names come from the
+    object code's own symbol table (:func:`_elf_defined_symbols`: every global or weak symbol
+    it defines -- the functions, their wrappers, the environments; what numba's walk also
+    adds are the module's private constants, which nothing looks up by name), and the
+    bitcode is parsed, and numba's walk made, when a compile asks for the module.  An object
+    file that is not ELF (another platform) is loaded as numba loads it."""
+
+    _shared_bitcode = None
+
+    @classmethod
+    def _unserialize(cls, codegen, state):
+        name, kind, data = state
+        symbols = _elf_defined_symbols(data[0]) if kind == "object" else None
+        if symbols is None:
+            return super()._unserialize(codegen, state)
+        object_code, shared_bitcode = data
+        self = codegen.create_library(name)
+        self.enable_object_caching()
+        self._set_compiled_object(object_code)
+        self._shared_bitcode = shared_bitcode
+        self._finalize_final_module()
+        codegen._engine._defined_symbols |= symbols
+        return self
+
+    def _get_module_for_linking(self):
+        if self._shared_module is None and self._shared_bitcode is not None:
+            self._shared_module = _llvm.parse_bitcode(self._shared_bitcode)
+            self._codegen._engine._load_defined_symbols(self._shared_module)
+            self._shared_bitcode = None
+        return super()._get_module_for_linking()
+
+
+def _elf_defined_symbols(obj: bytes) -> set[str] | None:
+    """The names of the global and weak symbols an ELF64 little-endian object file defines
+    (its .symtab entries with a section), or None if it is not one (or not readable)."""
+    try:
+        if obj[:4] != b"\x7fELF" or obj[4] != 2 or obj[5] != 1:  # ELFCLASS64, ELFDATA2LSB
+            return None
+        shoff, = struct.unpack_from("<Q", obj, 0x28)
+        shentsize, shnum = struct.unpack_from("<HH", obj, 0x3A)
+        # section headers: (name, type, flags, addr, offset, size, link, info, align, entsize)
+        secs = [struct.unpack_from("<IIQQQQIIQQ", obj, shoff + i * shentsize)
+                for i in range(shnum)]
+        names = set()
+        for sec in secs:
+            if sec[1] != 2:  # SHT_SYMTAB
+                continue
+            off, size, link, entsize = sec[4], sec[5], sec[6], sec[9]
+            strtab = secs[link][4]
+            for k in range(size // entsize):
+                # Elf64_Sym: name, info, other, section index, value, size
+                nm, info, _other, shndx, _v, _sz = struct.unpack_from(
+                    "<IBBHQQ", obj, off + k * entsize)
+                if shndx != 0 and (info >> 4) in (1, 2):  # defined; STB_GLOBAL or STB_WEAK
+                    start = strtab + nm
+                    names.add(obj[start:obj.index(b"\0", start)].decode())
+        return names
+    except (struct.error, ValueError, IndexError, UnicodeDecodeError):
+        return None
 
 
 _SYMBOLS_ADDED = []
