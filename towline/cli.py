@@ -63,20 +63,19 @@ def build_parser() -> argparse.ArgumentParser:
 #: Python's cyclic garbage collector during a command: its first threshold (Python's default:
 #: 700 allocations).  A command's imports (numba, llvmlite, numpy, the kernels' modules) build
 #: a heap of ~0.5 million objects, and at the default the collector ran ~150 times in a warm
-#: `towline steady`, one of them a full pass over that heap: ~0.04 CPU s of its ~0.35 above
-#: the bare imports (benchmarks/bench_warm_phases.py "garbage collection").  Objects are freed
-#: by reference counting; the few cycles a command makes are still collected, in fewer
-#: passes.  `towline simulate` freezes its own later imports too (lumped/cli.py).
+#: `towline steady`, one of them a full pass over that heap, and once more at exit: ~0.1 CPU s
+#: in all (benchmarks/bench_warm_phases.py "garbage collection").  Objects are freed by
+#: reference counting; the few cycles a command makes are still collected, in fewer passes.
 GC_THRESHOLD0 = 10_000
 
 
 def main(argv: list[str] | None = None, *, exiting: bool = False) -> int:
     """Run one command; its exit code.  The collector runs less often meanwhile
-    (GC_THRESHOLD0), and the imports' heap (frozen after building the parser, which imports
-    the commands) is left out of its passes; both are undone at the end, as main may run
-    in-process -- unless ``exiting`` (the program itself, :func:`run`): at exit Python's
-    collector makes one last full pass over every object not frozen, ~0.03 CPU s over the
-    heap of numba's imports, for a process about to free it all anyway."""
+    (GC_THRESHOLD0), not at all while the parser is built (which imports the commands), and
+    the imports' heap is then frozen out of its passes; both are undone at the end, as main
+    may run in-process -- unless ``exiting`` (the program itself, :func:`run`): at exit
+    Python's collector makes one last full pass over every object not frozen, ~0.03 CPU s
+    over the heap of numba's imports, for a process about to free it all anyway."""
     old = gc.get_threshold()
     gc.set_threshold(GC_THRESHOLD0, *old[1:])
     try:
@@ -93,12 +92,20 @@ def run() -> None:
 
 
 def _main(argv: list[str] | None) -> int:
+    # building the parser imports the commands (and numpy, numba, llvmlite): objects that
+    # live to the end, which the collector's passes would only walk (~0.05 CPU s of a warm
+    # run); no passes meanwhile, and that heap frozen out of the later ones
+    enabled = gc.isenabled()
+    gc.disable()
     try:
         parser = build_parser()
     except BrokenInstall as e:
         print(f"towline: error: {e}", file=sys.stderr)
         return 1
-    gc.freeze()
+    finally:
+        gc.freeze()
+        if enabled:
+            gc.enable()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
