@@ -117,19 +117,20 @@ from kernels import ramp
 @njit
 def later(n):
     d = {1: ramp(n).sum()}  # a typed dict: what the compiler's set-up registers
-    return d[1] + np.linalg.norm(np.ones(4)) + np.empty(n).shape[0]
+    return d[1] + np.ones(4).sum() + np.empty(n).shape[0]
 """
 
 
 def test_a_cache_load_skips_the_compilers_set_up_and_compiling_after_it_works(tmp_path):
     """A kernel loaded from the cache (towline/jit.py _LoadCache) imports neither numba's
     implementation registries (numba.typed's dictionary, for one: only compiling needs them)
-    nor numba.np.arrayobj, whose environments a kernel using np.zeros has, does not compile
-    numba's runtime library (its functions are in the kernel's code) and does not parse the
-    kernel's LLVM bitcode (only linking it into a caller needs it); a kernel compiled
-    afterwards in the same process, calling the loaded one and using what those registries
-    implement (a typed dict, np.linalg, np.empty), compiles, runs and is cached, and a third
-    process loads both."""
+    nor numba.np.arrayobj (whose environments a kernel using np.zeros has) nor numpy.ma
+    (numba's typing of an array argument does), compiles no runtime library (its functions
+    are in the kernel's code), runs no extension entry points and leaves the kernel's LLVM
+    bitcode unparsed (only linking it into a caller needs it).  A kernel compiled afterwards
+    in the same process, calling the loaded one and using what those registries implement
+    (a typed dict, np.ones, np.empty), compiles, runs and is cached, and a third process
+    loads both."""
     (tmp_path / "kernels.py").write_text(KERNELS)
     (tmp_path / "later_mod.py").write_text(LATER)
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
@@ -139,16 +140,49 @@ def test_a_cache_load_skips_the_compilers_set_up_and_compiling_after_it_works(tm
                               text=True, check=True, cwd=tmp_path).stdout.split()
 
     probe = ("from numba.core.runtime import nrt\n"
-             "print(*(m in sys.modules for m in ('numba.typed.dictimpl', 'numba.np.arrayobj')),"
-             " nrt.rtsys._init)\n")
-    assert run("import sys\nfrom kernels import ramp\nprint(ramp(4).sum())\n" + probe) == \
-        ["3.0", "True", "True", "True"]  # compiled here
+             "from numba.core import entrypoints\n"
+             "print(*(m in sys.modules for m in ('numba.typed.dictimpl', 'numba.np.arrayobj',"
+             " 'numpy.ma')), nrt.rtsys._init, entrypoints._already_initialized)\n")
+    flags = ("set-up", "arrayobj", "numpy.ma", "NRT library", "extensions")
+
+    def state(out):  # the probe's flags, by name
+        return dict(zip(flags, (v == "True" for v in out[-len(flags):])))
+
+    compiled = {"set-up": True, "arrayobj": True, "NRT library": True, "extensions": True}
+    loaded = dict.fromkeys(flags, False)
+    out = run("import sys\nfrom kernels import ramp\nprint(ramp(4).sum())\n" + probe)
+    assert out[0] == "3.0" and compiled.items() <= state(out).items()  # compiled here
     lazy = "print(next(iter(ramp.overloads.values())).library._shared_module is None)\n"
-    assert run("import sys\nfrom kernels import ramp\nprint(ramp(4).sum())\n" + probe + lazy) \
-        == ["3.0", "False", "False", "False", "True"]  # loaded: no set-up, no arrayobj, no
-    # NRT library, its bitcode not parsed
-    assert run("import sys\nfrom kernels import ramp\nprint(ramp(4).sum())\n"
-               "from later_mod import later\nprint(later(4), ramp(5).sum())\n" + probe) == \
-        ["3.0", "9.0", "5.0", "True", "True", "True"]  # compiled after a load
-    assert run("import sys\nfrom later_mod import later\nprint(later(4))\n" + probe) == \
-        ["9.0", "False", "False", "False"]  # both loaded
+    out = run("import sys\nfrom kernels import ramp\nprint(ramp(4).sum())\n" + probe + lazy)
+    # loaded: none of them, and the kernel's bitcode not parsed
+    assert out[0] == "3.0" and state(out[:-1]) == loaded and out[-1] == "True"
+    out = run("import sys\nfrom kernels import ramp\nprint(ramp(4).sum())\n"
+              "from later_mod import later\nprint(later(4), ramp(5).sum())\n" + probe)
+    assert out[:3] == ["3.0", "11.0", "5.0"] and compiled.items() <= state(out).items()
+    out = run("import sys\nfrom later_mod import later\nprint(later(4))\n" + probe)
+    assert out[0] == "11.0" and state(out) == loaded  # both loaded
+
+
+def test_first_call_typing_of_arrays_is_numbas():
+    """towline/jit.py types an exact ndarray argument itself (numba's own rule, without the
+    masked-array check that imports numpy.ma): the same numba type as numba's typeof for
+    every layout, dtype and flag, and anything else is numba's."""
+    import numpy as np
+    from numba.core.registry import CPUDispatcher
+
+    from towline.steady import forces as F
+
+    def numbas(v):
+        return CPUDispatcher.typeof_pyval(F.cd_paper, v)
+
+    a = np.arange(24.0).reshape(4, 6)
+    ro = a.copy()
+    ro.flags.writeable = False
+    rec = np.zeros(3, dtype=[("x", "f8"), ("n", "i4")])
+    for v in (a, a.T, a[:, ::2], a[1], a[:, 1], ro, np.zeros(()), np.zeros((2, 0)),
+              np.zeros(5, np.uint8), np.zeros((2, 2), np.float32), np.zeros(3, bool),
+              np.zeros(3, np.complex128), np.zeros(3, "M8[s]"), rec,
+              np.zeros(2, dtype=">f8")):
+        assert F.cd_paper.typeof_pyval(v) == numbas(v), v.dtype
+    for v in (1.5, 3, None, np.float64(2.0), (1.0, 2.0)):
+        assert F.cd_paper.typeof_pyval(v) == numbas(v)

@@ -118,7 +118,11 @@ if "numba.np.arraymath" not in sys.modules:
 import numba  # noqa: E402  (must come after NUMBA_CACHE_DIR is set)
 from numba.core import event as _event  # noqa: E402
 from numba.core import types as _types  # noqa: E402
+import numpy as np  # noqa: E402
+from numba.core import entrypoints as _entrypoints  # noqa: E402
 from numba.core import environment as _environment  # noqa: E402
+from numba.core import errors as _errors  # noqa: E402
+from numba.np import numpy_support as _numpy_support  # noqa: E402
 from numba.core.codegen import JITCodeLibrary  # noqa: E402
 from numba.core.caching import FunctionCache  # noqa: E402
 from numba.core.registry import CPUDispatcher  # noqa: E402
@@ -162,6 +166,31 @@ class _TypeDispatcher(CPUDispatcher):
                 wait()
         return super()._compile_for_args(*args, **kws)
 
+    def _compilation_chain_init_hook(self):
+        """numba runs its extensions' entry points (``numba_extensions``, read from every
+        installed package's metadata: ~6 ms) before typing a first call's arguments; towline's
+        arguments are numpy arrays and numbers, which no extension types.  Here they run when
+        a compile follows: at a cache miss (:meth:`_LoadCache._load_overload`), or now for a
+        kernel without a disk cache."""
+        if not isinstance(self._cache, (_LazyCache, _LoadCache)):
+            _entrypoints.init_all()
+
+    def typeof_pyval(self, val):
+        """numba's typing of an argument of a first call from Python, with an exact
+        ``np.ndarray`` typed as numba's ``_typeof_ndarray`` (numba.core.typing.typeof) types
+        it, without its check against ``np.ma.MaskedArray``: the first access to ``np.ma``
+        imports numpy.ma (~20 ms of a warm run), and an exact ndarray is no masked array."""
+        if type(val) is np.ndarray:
+            try:
+                dtype = _numpy_support.from_dtype(val.dtype)
+            except _errors.NumbaNotImplementedError:
+                return super().typeof_pyval(val)
+            tp = _types.Array(dtype, val.ndim, _numpy_support.map_layout(val),
+                              readonly=not val.flags.writeable)
+            self._types_active_call.add(tp)
+            return tp
+        return super().typeof_pyval(val)
+
 
 class _LoadCache(FunctionCache):
     """numba's per-kernel disk cache, loading without the compiler's set-up.
@@ -199,14 +228,16 @@ class _LoadCache(FunctionCache):
 
     def _load_overload(self, sig, target_context):  # numba's, with the runtime check
         if not self._enabled:
+            _entrypoints.init_all()
             return None
         key = self._index_key(sig, target_context.codegen())
         data = self._cache_file.load(key)
-        if data is not None:
-            if _needs_runtime_library(data):
-                _nrt.rtsys.initialize(target_context)
-            data = self._impl.rebuild(target_context, data)
-        return data
+        if data is None:  # numba compiles it next: its extensions first (_TypeDispatcher)
+            _entrypoints.init_all()
+            return None
+        if _needs_runtime_library(data):
+            _nrt.rtsys.initialize(target_context)
+        return self._impl.rebuild(target_context, data)
 
 
 class _LoadedLibrary(JITCodeLibrary):
