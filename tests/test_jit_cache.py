@@ -5,6 +5,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 import towline.jit as J
 
 
@@ -121,6 +123,11 @@ def later(n):
 """
 
 
+_FAST = pytest.mark.skipif(not J.FAST_LOAD, reason="towline/jit.py's fast cache load is "
+                           "off with this numba (FAST_LOAD_NUMBA)")
+
+
+@_FAST
 def test_a_cache_load_skips_the_compilers_set_up_and_compiling_after_it_works(tmp_path):
     """A kernel loaded from the cache (towline/jit.py _LoadCache) imports neither numba's
     implementation registries (numba.typed's dictionary, for one: only compiling needs them)
@@ -163,6 +170,30 @@ def test_a_cache_load_skips_the_compilers_set_up_and_compiling_after_it_works(tm
     assert out[0] == "11.0" and state(out) == loaded  # both loaded
 
 
+def test_numbas_own_loading_reads_the_same_cache(tmp_path):
+    """With numba's own loader (TOWLINE_FAST_LOAD=0, what any numba but the versions of
+    FAST_LOAD_NUMBA gets) kernels cached by the fast path load and give the same numbers, and
+    kernels it caches load the fast way: the two share one cache format."""
+    (tmp_path / "kernels.py").write_text(KERNELS)
+    (tmp_path / "later_mod.py").write_text(LATER)
+    base = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+
+    def run(code, fast):
+        env = dict(base, TOWLINE_FAST_LOAD="1" if fast else "0")
+        return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                              text=True, check=True, cwd=tmp_path).stdout.split()
+
+    flag = "import towline.jit as j\nprint(j.FAST_LOAD)\n"
+    assert run(flag, False) == ["False"]
+    assert run("from kernels import ramp\nprint(ramp(4).sum())\n", True) == ["3.0"]
+    code = ("from kernels import ramp\nfrom later_mod import later\n"
+            "print(ramp(4).sum(), later(4))\n")
+    assert run(code, False) == ["3.0", "11.0"]  # ramp loaded by numba, later compiled
+    assert run(code, True) == ["3.0", "11.0"]   # both loaded the fast way
+    assert run(code, False) == ["3.0", "11.0"]  # both loaded by numba
+
+
+@_FAST
 def test_first_call_typing_of_arrays_is_numbas():
     """towline/jit.py types an exact ndarray argument itself (numba's own rule, without the
     masked-array check that imports numpy.ma): the same numba type as numba's typeof for

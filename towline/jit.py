@@ -127,8 +127,39 @@ from numba.core.codegen import JITCodeLibrary  # noqa: E402
 from numba.core.caching import FunctionCache  # noqa: E402
 from numba.core.registry import CPUDispatcher  # noqa: E402
 from llvmlite import binding as _llvm  # noqa: E402
-from numba.core.runtime import _nrt_python as _nrt_c  # noqa: E402
 from numba.core.runtime import nrt as _nrt  # noqa: E402
+
+#: the numba versions (major.minor) whose cache-load internals the fast load below
+#: (:class:`_LoadCache`, :class:`_LoadedLibrary`, :func:`_rebuild_env`, the argument typing
+#: of :class:`_TypeDispatcher`) was written against and tested with; with any other numba,
+#: or when one of those internals is missing, kernels load and type as numba does
+#: (correct, ~0.45 s slower for a warm ``towline steady``: docs/performance.md); the
+#: environment variable ``TOWLINE_FAST_LOAD=0`` asks for numba's own loading too
+FAST_LOAD_NUMBA = ("0.68",)
+
+
+def _fast_load_possible() -> bool:
+    if os.environ.get("TOWLINE_FAST_LOAD", "1") == "0":  # numba's own loader, asked for
+        return False
+    if ".".join(numba.__version__.split(".")[:2]) not in FAST_LOAD_NUMBA:
+        return False
+    try:
+        from numba.core.runtime import _nrt_python  # noqa: F401
+    except ImportError:
+        return False
+    return (hasattr(_environment, "_rebuild_env") and hasattr(_environment, "Environment")
+            and hasattr(JITCodeLibrary, "_unserialize")
+            and hasattr(JITCodeLibrary, "_get_module_for_linking")
+            and hasattr(FunctionCache, "_guard_against_spurious_io_errors")
+            and hasattr(_nrt.rtsys, "_init")
+            and hasattr(CPUDispatcher, "_compilation_chain_init_hook")
+            and hasattr(CPUDispatcher, "typeof_pyval"))
+
+
+#: whether this process loads cached kernels the fast way (towline/jit.py's own loader)
+FAST_LOAD = _fast_load_possible()
+if FAST_LOAD:
+    from numba.core.runtime import _nrt_python as _nrt_c  # noqa: E402
 
 # numba reads NUMBA_CACHE_DIR once, when numba.core.config is first imported: a module that
 # imported numba before this one (lumped/kernel.py needs numba.types, for example) left it
@@ -171,7 +202,10 @@ class _TypeDispatcher(CPUDispatcher):
         installed package's metadata: ~6 ms) before typing a first call's arguments; towline's
         arguments are numpy arrays and numbers, which no extension types.  Here they run when
         a compile follows: at a cache miss (:meth:`_LoadCache._load_overload`), or now for a
-        kernel without a disk cache."""
+        kernel without a disk cache.  (With a numba it was not checked against, numba's
+        own hook: :data:`FAST_LOAD`.)"""
+        if not FAST_LOAD:
+            return super()._compilation_chain_init_hook()
         if not isinstance(self._cache, (_LazyCache, _LoadCache)):
             _entrypoints.init_all()
 
@@ -179,8 +213,9 @@ class _TypeDispatcher(CPUDispatcher):
         """numba's typing of an argument of a first call from Python, with an exact
         ``np.ndarray`` typed as numba's ``_typeof_ndarray`` (numba.core.typing.typeof) types
         it, without its check against ``np.ma.MaskedArray``: the first access to ``np.ma``
-        imports numpy.ma (~20 ms of a warm run), and an exact ndarray is no masked array."""
-        if type(val) is np.ndarray:
+        imports numpy.ma (~20 ms of a warm run), and an exact ndarray is no masked array.
+        (With a numba it was not checked against, numba's own: :data:`FAST_LOAD`.)"""
+        if FAST_LOAD and type(val) is np.ndarray:
             try:
                 dtype = _numpy_support.from_dtype(val.dtype)
             except _errors.NumbaNotImplementedError:
@@ -402,9 +437,9 @@ class _LazyCache:
         self._py_func = py_func
         self._real = None
 
-    def _made(self) -> _LoadCache:
+    def _made(self) -> FunctionCache:
         if self._real is None:
-            self._real = _LoadCache(self._py_func)
+            self._real = (_LoadCache if FAST_LOAD else FunctionCache)(self._py_func)
         return self._real
 
     def __getattr__(self, name):  # load_overload, save_overload, flush, cache_path, ...
@@ -415,7 +450,8 @@ def _typed(disp, python=False, cache=True):
     if type(disp) is CPUDispatcher:
         disp.__class__ = _PythonCallDispatcher if python else _TypeDispatcher
     if type(disp._cache) is FunctionCache:  # made by numba (an eagerly compiled signature)
-        disp._cache.__class__ = _LoadCache
+        if FAST_LOAD:
+            disp._cache.__class__ = _LoadCache
     elif cache:
         disp._cache = _LazyCache(disp.py_func)
     return disp
