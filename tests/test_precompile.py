@@ -1,7 +1,8 @@
 """A first run hands kernels to a second process (towline/precompile.py): the signatures it
-compiles are the ones the commands call, a command waits for the child and counts the wait as
-compile time, nothing starts with a warm cache or when switched off, and a cold command gives
-the same output with and without the second process."""
+compiles are the ones the commands call, the two processes claim their compilations (a kernel
+the other claimed is waited for, and the wait counts as compile time), nothing starts with a
+warm cache or when switched off, and a cold command gives the same output with and without
+the second process, no kernel compiled by both."""
 
 from __future__ import annotations
 
@@ -35,8 +36,8 @@ def test_groups_are_the_signatures_the_commands_compile(tmp_path, monkeypatch, c
     groups = PC._groups()
     assert set(groups) == set(PC.KERNELS)
     for g, kernels in groups.items():
-        assert [f"{m.removeprefix('towline.')}.{n}" for m, n, _ in kernels] == \
-            list(PC.KERNELS[g])
+        names = [f"{m.removeprefix('towline.')}.{n}" for m, n, _ in kernels]
+        assert set(PC.KERNELS[g]) <= set(names) and len(set(names)) == len(names)
         for module, name, sig in kernels:
             assert sig in _sigs(module, name), (g, name, _sigs(module, name))
 
@@ -62,21 +63,47 @@ def test_nothing_starts_when_switched_off_or_warm(tmp_path, monkeypatch):
     assert not jit.PENDING
 
 
-def test_waiting_for_the_child_counts_as_compiling(tmp_path, monkeypatch):
-    """A waiter returns when the child writes the group's marker (or exits), and the wait is
-    compile time (compile_seconds, which --json reports)."""
+def test_a_claimed_kernel_is_waited_for(tmp_path, monkeypatch):
+    """A kernel another live process claimed is waited for until that process marks it done
+    (or exits without), and the wait is counted (the command's helper reports it as compile
+    time: compile_seconds, which --json reports)."""
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
-    marker = PC._marker("implicit")
+    claims = PC.Claims(tmp_path / "claims")
+    disp = jit.njit(lambda x: x + 1.0)
+    done = claims.dir / f"{claims.key(disp, (jit._types.float64,))}.done"
     child = subprocess.Popen([sys.executable, "-c",
-                              f"import time; time.sleep(0.5); open({str(marker)!r}, 'w')"])
-    c0 = jit.compile_seconds()
-    PC._waiter(child, "implicit")()
-    assert marker.exists()
-    assert jit.compile_seconds() - c0 >= 0.3
+                              f"import time; time.sleep(0.5); open({str(done)!r}, 'w')"])
+    k = claims.key(disp, (jit._types.float64,))
+    (claims.dir / k).write_text(str(child.pid))
+    claims.children[child.pid] = child
+    assert claims.state(disp, (jit._types.float64,)) == "taken"
+    assert not claims._take(k)
+    claims._wait(k)
+    assert done.exists() and claims.waited >= 0.3
+    assert claims.state(disp, (jit._types.float64,)) == "done"
     child.wait()
-    quick = subprocess.Popen([sys.executable, "-c", "pass"])  # exits without a marker
-    PC._waiter(quick, "logs")()  # returns: the command compiles the kernels itself
-    assert quick.poll() is not None and not PC._marker("logs").exists()
+    quick = subprocess.Popen([sys.executable, "-c", "pass"])  # exits, never done
+    k2 = claims.key(disp, (jit._types.int64,))
+    (claims.dir / k2).write_text(str(quick.pid))
+    claims.children[quick.pid] = quick
+    quick.wait()
+    claims._wait(k2)  # returns: the holder is gone, this process compiles it itself
+    assert claims.state(disp, (jit._types.int64,)) == "free" and claims._take(k2)
+    c0 = jit.compile_seconds()
+    jit.waited(0.4, "test kernels", "1 of 2")
+    assert jit.compile_seconds() - c0 == pytest.approx(0.4)
+
+
+def test_claimed_compile_marks_done(tmp_path, monkeypatch):
+    """With claims on (a child started), a compilation claims its kernel and marks it done;
+    the kernel runs as without."""
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(jit, "CLAIMS", PC.Claims(tmp_path / "claims"))
+    disp = jit.njit(cache=False)(lambda x: 2.0 * x)
+    assert disp(3.0) == 6.0
+    k = jit.CLAIMS.key(disp, (jit._types.float64,))
+    assert (tmp_path / "claims" / k).read_text() == str(os.getpid())
+    assert jit.CLAIMS.state(disp, (jit._types.float64,)) == "done"
 
 
 @pytest.mark.slow
@@ -84,16 +111,30 @@ def test_cold_steady_same_output_with_a_second_process(tmp_path):
     """towline steady from an empty cache, with and without the second process: the same
     stdout; with it, the stability kernels came from the child (its marker, and the first-run
     report says so)."""
+    import importlib
+    import re
+
     out = {}
     for flag in ("0", "1"):
         cache = tmp_path / f"cache{flag}"
         env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), TOWLINE_PRECOMPILE=flag)  # 1: always
-        p = subprocess.run([sys.executable, "-m", "towline", "steady"], cwd=tmp_path, env=env,
-                           capture_output=True, text=True, timeout=900)
-        assert p.returncode == 0, p.stderr
-        out[flag] = (p.stdout.splitlines(), p.stderr)
+        p = subprocess.Popen([sys.executable, "-m", "towline", "steady"], cwd=tmp_path,
+                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        stdout, stderr = p.communicate(timeout=900)
+        assert p.returncode == 0, stderr
+        out[flag] = (stdout.splitlines(), stderr, p.pid)
         assert (cache / "precompiled-stability").exists() == (flag == "1")
     strip = [ln for ln in out["0"][0] if "ms" not in ln]  # the solver line has its time
     assert strip == [ln for ln in out["1"][0] if "ms" not in ln]
-    assert "stability kernels: compiled by a second process" in out["1"][1]
-    assert "newton_equilibrium" not in out["1"][1]
+    assert re.search(r"stability kernels: \d+ of \d+ compiled by a second process", out["1"][1])
+    # the work was shared, never done twice: no kernel the child claimed was compiled by the
+    # command (its report names every kernel it compiled)
+    claims = PC.Claims(tmp_path / "cache1" / "claims")
+    mine = set(re.findall(r"kernel \d+: (\S+) compiled", out["1"][1]))
+    theirs = set()
+    for module, name, sig in PC._groups()["stability"]:
+        disp = getattr(importlib.import_module(module), name)
+        assert claims.state(disp, sig) == "done"
+        if claims.holder(disp, sig) != out["1"][2]:
+            theirs.add(jit.kernel_name(disp.py_func))
+    assert theirs and not (mine & theirs)

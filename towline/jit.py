@@ -117,6 +117,7 @@ if "numba.np.arraymath" not in sys.modules:
 
 import numba  # noqa: E402  (must come after NUMBA_CACHE_DIR is set)
 from numba.core import event as _event  # noqa: E402
+from numba.core import sigutils  # noqa: E402
 from numba.core import types as _types  # noqa: E402
 import numpy as np  # noqa: E402
 from numba.core import entrypoints as _entrypoints  # noqa: E402
@@ -196,6 +197,16 @@ class _TypeDispatcher(CPUDispatcher):
             if wait is not None:
                 wait()
         return super()._compile_for_args(*args, **kws)
+
+    def compile(self, sig):
+        # while a second process compiles into the same cache (towline/precompile.py), every
+        # compilation is claimed first, so that the two never compile the same kernel
+        if CLAIMS is None:
+            return super().compile(sig)
+        args, _ = sigutils.normalize_signature(sig)
+        if tuple(args) in self.overloads:
+            return super().compile(sig)
+        return CLAIMS.compile(self, sig, args, super().compile)
 
     def _compilation_chain_init_hook(self):
         """numba runs its extensions' entry points (``numba_extensions``, read from every
@@ -404,6 +415,10 @@ def _rebuild_env(modname, consts, env_name):
 #: second process has compiled it into the cache (filled by towline/precompile.py)
 PENDING: dict = {}
 
+#: towline/precompile.py's claims (an object with ``compile(dispatcher, sig, args,
+#: compile)``) while a second process compiles into the same cache; None: compile as numba does
+CLAIMS = None
+
 
 def kernel_name(fn) -> str:
     """``module.qualname`` of a kernel's Python function, without the leading ``towline.``."""
@@ -576,18 +591,19 @@ def compile_seconds() -> float:
     return _WATCH.seconds
 
 
-def waited(seconds: float, what: str) -> None:
+def waited(seconds: float, what: str, share: str = "") -> None:
     """Count seconds spent waiting for a second process compiling ``what`` as compile time,
-    and say so in the first-run message."""
+    and say so in the first-run message (share: how many of them it compiled, "3 of 11")."""
     _WATCH.seconds += seconds
     with _WATCH._lock:
-        if _WATCH.stream is not None and seconds >= 0.05:
+        if _WATCH.stream is not None and (seconds >= 0.05 or share):
             if _WATCH.t_first is None:
                 _WATCH.t_first = time.perf_counter() - seconds
                 _WATCH._write(f"towline: compiling the numerical kernels (first run only; cached "
                               f"in {CACHE_DIR} for the next runs)\n")
             _WATCH._write(("\r\033[K" if _WATCH._tty() else "") +
-                          f"  {what}: compiled by a second process (waited {seconds:.1f} s)"
+                          f"  {what}: {share + ' ' if share else ''}compiled by a second "
+                          f"process (waited {seconds:.1f} s)"
                           + ("" if _WATCH._tty() else "\n"))
 
 
