@@ -86,6 +86,17 @@ def check(p: subprocess.CompletedProcess, what: str) -> None:
         raise SystemExit(f"{what} failed (exit {p.returncode}): {tail}")
 
 
+def _child_cpu(cache: Path) -> list[float]:
+    """CPU seconds of each second process, from the group markers in the cache folder
+    (towline/precompile.py writes "CPU-seconds-so-far pid" when it finishes a group)."""
+    per: dict[str, float] = {}
+    for f in sorted(cache.glob("precompiled-*")):
+        parts = (f.read_text() or "0").split()
+        pid = parts[1] if len(parts) > 1 else f.name
+        per[pid] = max(per.get(pid, 0.0), float(parts[0]))
+    return sorted(per.values(), reverse=True)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5, help="warm repeats of each (default 5)")
@@ -153,9 +164,9 @@ def main() -> int:
                     check(p, f"cold {name}")
                     cold[name].append(dt)
                     cold_cpu[name].append(CPU[id(p)])
-                    # the CPU seconds of each child (written in its group's marker)
-                    cold_child[name].append([float(f.read_text() or 0.0) for f in
-                                             sorted(Path(cache).glob("precompiled-*"))])
+                    # the CPU seconds of each child (written in its groups' markers: "CPU
+                    # pid", a child's last group holding its total)
+                    cold_child[name].append(_child_cpu(Path(cache)))
                     kernels[name] = [ln.strip() for ln in p.stderr.splitlines()
                                      if ln.strip().startswith("kernel ")
                                      or "second process" in ln]

@@ -642,14 +642,17 @@ def _build(args, over):
 
 
 def _precompile(args, opts) -> None:
-    """A first run: the implicit stepper's block and the log encoders compile in second
-    processes while this one compiles and solves the initial state (towline/precompile.py)."""
+    """A first run: the implicit stepper's block and then the log encoders compile in a second
+    process while this one compiles and solves the initial state, the two sharing the work
+    (towline/precompile.py; one second process, not one per group: on two cores a third
+    only competes, and each process pays numba's start again)."""
     from towline.precompile import start
 
-    jobs = ["implicit"] if opts.stepper == "implicit" else []
+    groups = ["implicit"] if opts.stepper == "implicit" else []
     if not args.no_logs or args._live is not None:
-        jobs.append("logs")
-    start(*jobs)
+        groups.append("logs")
+    if groups:
+        start("+".join(groups))
 
 
 def _winch_args(args) -> dict:

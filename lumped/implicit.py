@@ -647,7 +647,10 @@ def _project_predictor(r0, rb, vp, dh, rs, rt, ftop):
             vp[i, c] = (rt[i, c] - rb[i, c]) / dh
 
 
-@njit
+# inline: a two-call wrapper (called twice by _stage); as a dispatcher of its own it was
+# compiled apart and its callees' code (assemble_ws, _newton_matrix and theirs) linked in and
+# compiled by LLVM once more (~0.7 CPU s of a first run: benchmarks/bench_compile.py)
+@njit(inline="always")
 def _refresh(r, v, prm, sj, jm, ws, dh, lo, di, up, sinv, cp):
     """Newton matrix at the iterate (r, v): the analytic axial blocks follow the segments'
     current directions (soft blocks sj kept), then I - dh A_v - dh^2 A_r is factored."""

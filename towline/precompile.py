@@ -90,7 +90,6 @@ def _groups():
             (im, "_hermite", (f8, f8, a2, a2, a2, a2, i8, i8)),
             (im, "_project_predictor", (a2, a2, a2, f8, a2, a2, f8)),
             (im, "_newton_matrix", (a3,) * 6 + (f8,) + (a3,) * 5),
-            (im, "_refresh", (a2, a2, a1, six, six, a4, f8) + (a3,) * 5),
             (im, "_stage", (a2, a2, a2, a2, f8, f8, a1, a2, a2, f8, a2, a1) + (a3,) * 5
              + (a2, a1, f8, i8, six, six, a4, a2, f8, t.none)),
             (im, "block_matvec", (a3, a3, a3, a2, a2)),
@@ -278,43 +277,60 @@ def start(*jobs: str) -> list[str]:
             atexit.register(_stop_children)
         _CHILDREN.append(proc)
         _claims().children[proc.pid] = proc
-        for g in groups:
-            helper = _helper(g)
+        for k, g in enumerate(groups):
+            helper = _helper(g, groups[k + 1:])
             for name in KERNELS[g]:
                 jit.PENDING[name] = helper
         started += groups
     return started
 
 
-def _helper(group: str):
+def _helper(group: str, later=()):
     """The command's part of a group the child is compiling (towline.jit calls it at the
-    first call of one of the group's entry points): compile_list, then the first-run report
-    says how long the command waited for the child and how many kernels the child did."""
+    first call of one of the group's entry points): compile_list (with the child's later
+    groups ``later`` as work to do meanwhile), then the first-run report says how long the
+    command waited for the child and how many kernels the child did."""
     def run():
         claims = _claims()
         w0 = claims.waited
-        by_child, n = compile_list(group)
+        by_child, n = compile_list(group, later)
         if jit._WATCH.depth == 0:  # (inside a compilation its seconds count already)
             jit.waited(claims.waited - w0, f"{group} kernels", f"{by_child} of {n}")
     return run
 
 
-def compile_list(group: str) -> tuple[int, int]:
-    """Compile (or load from the cache) every kernel of the group in the list's order: first
-    the ones no other process has claimed, then, waiting for them, the others.  Returns (how
-    many of them another process compiled, how many there are)."""
+def _items(group: str):
     import importlib
 
+    return [(getattr(importlib.import_module(m), n), sig) for m, n, sig in _groups()[group]]
+
+
+def _claim_pass(items) -> list:
+    """Compile (or load) the items no other process has claimed, in order; returns the
+    others."""
     claims = jit.CLAIMS
     later = []
-    items = [(getattr(importlib.import_module(m), n), sig) for m, n, sig in _groups()[group]]
     for disp, sig in items:
         if claims is not None and claims.state(disp, sig) == "taken":
             later.append((disp, sig))
             continue
         disp.compile(sig)
-    for disp, sig in later:
+    return later
+
+
+def compile_list(group: str, later=()) -> tuple[int, int]:
+    """Compile (or load from the cache) every kernel of the group in the list's order: first
+    the ones no other process has claimed, then those of the groups ``later`` (needed after
+    this one: work to do instead of waiting), then, waiting for them, the group's others.
+    Returns (how many of the group's kernels another process compiled, how many there
+    are)."""
+    items = _items(group)
+    rest = _claim_pass(items)
+    for g in later:
+        _claim_pass(_items(g))
+    for disp, sig in rest:
         disp.compile(sig)
+    claims = jit.CLAIMS
     if claims is None:
         return 0, len(items)
     me = os.getpid()
@@ -337,10 +353,14 @@ def compile_groups(groups) -> None:
     """Compile (or load from the cache) every kernel of the groups, writing each group's
     marker when it is done (the child's work: its compilations claimed, as the command's)."""
     _claims()
+    rest = []
+    for g in groups:  # first what nobody has claimed, then what the command holds
+        rest += _claim_pass(_items(g))
+    for disp, sig in rest:
+        disp.compile(sig)
     for g in groups:
-        compile_list(g)
-        # the marker holds this process's CPU seconds so far (benchmarks/bench_latency.py)
-        _marker(g).write_text(f"{time.process_time():.3f}\n")
+        # the marker holds this process's CPU seconds and its id (benchmarks/bench_latency.py)
+        _marker(g).write_text(f"{time.process_time():.3f} {os.getpid()}\n")
 
 
 if __name__ == "__main__":
