@@ -46,6 +46,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from bench_cold import second_cpu  # noqa: E402  (benchmarks/ is sys.path[0])
+
 TARGETS = {"steady": 0.4, "simulate": 1.5}  # s above the floor, warm
 COLD_TARGETS = {"steady": 10.0, "simulate": 20.0}  # s, whole run
 
@@ -84,17 +86,6 @@ def check(p: subprocess.CompletedProcess, what: str) -> None:
     if p.returncode != 0:
         tail = (p.stderr.strip().splitlines() or ["(no stderr)"])[-1][:200]
         raise SystemExit(f"{what} failed (exit {p.returncode}): {tail}")
-
-
-def _child_cpu(cache: Path) -> list[float]:
-    """CPU seconds of each second process, from the group markers in the cache folder
-    (towline/precompile.py writes "CPU-seconds-so-far pid" when it finishes a group)."""
-    per: dict[str, float] = {}
-    for f in sorted(cache.glob("precompiled-*")):
-        parts = (f.read_text() or "0").split()
-        pid = parts[1] if len(parts) > 1 else f.name
-        per[pid] = max(per.get(pid, 0.0), float(parts[0]))
-    return sorted(per.values(), reverse=True)
 
 
 def main() -> int:
@@ -166,7 +157,7 @@ def main() -> int:
                     cold_cpu[name].append(CPU[id(p)])
                     # the CPU seconds of each child (written in its groups' markers: "CPU
                     # pid", a child's last group holding its total)
-                    cold_child[name].append(_child_cpu(Path(cache)))
+                    cold_child[name].append(second_cpu(Path(cache)))
                     kernels[name] = [ln.strip() for ln in p.stderr.splitlines()
                                      if ln.strip().startswith("kernel ")
                                      or "second process" in ln]
