@@ -39,7 +39,37 @@ def test_groups_are_the_signatures_the_commands_compile(tmp_path, monkeypatch, c
         names = [f"{m.removeprefix('towline.')}.{n}" for m, n, _ in kernels]
         assert set(PC.KERNELS[g]) <= set(names) and len(set(names)) == len(names)
         for module, name, sig in kernels:
-            assert sig in _sigs(module, name), (g, name, _sigs(module, name))
+            if f"{module.removeprefix('towline.')}.{name}" in PC.KERNELS[g]:
+                # an entry point (called from Python: loaded or compiled, so it has its
+                # signature even with a warm cache; callees: the slow test below)
+                assert sig in _sigs(module, name), (g, name, _sigs(module, name))
+
+
+CALLEES = r"""
+import importlib, sys
+from towline import precompile as PC
+from towline.cli import main
+assert main(["steady"]) == 0
+assert main(["simulate", "-n", "8", "--max-time", "30s", "--no-progress", "--out", sys.argv[1]]) in (0, 1)
+for g, kernels in PC._groups().items():
+    for module, name, sig in kernels:
+        sigs = [tuple(s) for s in getattr(importlib.import_module(module), name).signatures]
+        print("OK" if sig in sigs else "MISSING", g, name, sigs)
+"""
+
+
+@pytest.mark.slow
+def test_group_callees_are_the_signatures_the_commands_compile(tmp_path):
+    """With an empty cache (every callee compiled, so it has its signatures): each callee a
+    group lists was compiled by the commands with exactly the listed signature (a callee
+    listed with another signature would be compiled twice)."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), TOWLINE_PRECOMPILE="0")
+    p = subprocess.run([sys.executable, "-c", CALLEES, str(tmp_path / "run")], cwd=tmp_path,
+                       env=env, capture_output=True, text=True, timeout=1200)
+    assert p.returncode == 0, p.stderr[-2000:]
+    rows = [ln for ln in p.stdout.splitlines() if ln.startswith(("OK", "MISSING"))]
+    assert len(rows) == sum(len(k) for k in PC._groups().values())
+    assert all(ln.startswith("OK") for ln in rows), [ln for ln in rows if "MISSING" in ln]
 
 
 def test_nothing_starts_when_switched_off_or_warm(tmp_path, monkeypatch):

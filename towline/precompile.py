@@ -63,7 +63,7 @@ def _groups():
     # state) and the implicit stepper share: the right-hand side, the Jacobians, the block
     # solves (lumped/kernel.py, lumped/implicit.py)
     shared = [
-        (ke, "_rhs", (a2, a2, a1, a2, a1, a1, a1)),
+        (ke, "_rhs", (a2, a2, a1, a2, a1, a1, a1, a1)),
         (im, "mass_blocks", (a2, a1, a3)),
         (im, "inv3", (a2, a2)),
         (im, "soft_jacobians", (a2, a2, a1, a1, a2) + (a3,) * 6 + (b1, b1, f8)),
