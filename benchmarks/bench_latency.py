@@ -46,6 +46,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from bench_cold import second_cpu  # noqa: E402  (benchmarks/ is sys.path[0])
+
 TARGETS = {"steady": 0.4, "simulate": 1.5}  # s above the floor, warm
 COLD_TARGETS = {"steady": 10.0, "simulate": 20.0}  # s, whole run
 
@@ -153,9 +155,9 @@ def main() -> int:
                     check(p, f"cold {name}")
                     cold[name].append(dt)
                     cold_cpu[name].append(CPU[id(p)])
-                    # the CPU seconds of each child (written in its group's marker)
-                    cold_child[name].append([float(f.read_text() or 0.0) for f in
-                                             sorted(Path(cache).glob("precompiled-*"))])
+                    # the CPU seconds of each child (written in its groups' markers: "CPU
+                    # pid", a child's last group holding its total)
+                    cold_child[name].append(second_cpu(Path(cache)))
                     kernels[name] = [ln.strip() for ln in p.stderr.splitlines()
                                      if ln.strip().startswith("kernel ")
                                      or "second process" in ln]
