@@ -73,6 +73,9 @@ def test_group_callees_are_the_signatures_the_commands_compile(tmp_path):
 
 
 def test_nothing_starts_when_switched_off_or_warm(tmp_path, monkeypatch):
+    # an in-process command of an earlier test, on a cold cache (a fresh clone's run), may have
+    # left the kernels it never called pending: this test sees only what its own start() adds
+    monkeypatch.setattr(jit, "PENDING", {})
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
     monkeypatch.setenv("TOWLINE_PRECOMPILE", "0")
     assert not PC.enabled() and PC.start("stability") == []
