@@ -57,75 +57,70 @@ from .kernel import rhs
 from .model import LumpedOptions, discretize
 
 
-# ----------------------------------------------------------------------------- kernels
-# The helpers of newton_equilibrium and rotating_jacobian are inlined (numba inline="always",
-# called from one or two places): each as a dispatcher of its own was compiled apart and,
-# with its callees linked in, optimized by LLVM once more, ~0.1-0.9 CPU s each of a first
-# run (benchmarks/bench_compile.py).  The floating-point operations are the same.
-@njit(inline="always")
+# ----------------------------------------------------------------------------- the solve
+# Newton's iteration and the dense linearization are Python driving compiled kernels (the
+# right-hand side lumped/kernel.py _rhs, the Jacobian blocks lumped/implicit.py soft_jacobians
+# and assemble_ws, the block solves, arc_update), each compiled once and shared with the
+# implicit stepper.  As compiled kernels of their own, newton_equilibrium and
+# rotating_jacobian cost ~4.5 CPU s of every first run (their own typing and lowering, and
+# LLVM optimizing and emitting again every callee linked into each: benchmarks/
+# bench_compile.py), for loops over 3N numbers between kernel calls.  The floating-point
+# operations are the same, in the same order (elementwise numpy, or Python floats where a
+# sum's order matters): the same numbers, bit for bit.
+@njit(inline="always", python=True)
 def set_rigid(r, v, omega, cz, u):
     """Velocities (m/s) of points r moving rigidly with the vehicle (heading-0 vehicle frame):
-    rotation Omega J about (0, *, cz) in a turn, translation (u, 0, 0) if omega == 0."""
-    for i in range(r.shape[0]):
-        if omega != 0.0:
-            v[i, 0] = omega * (r[i, 2] - cz)
-            v[i, 1] = 0.0
-            v[i, 2] = -omega * r[i, 0]
-        else:
-            v[i, 0] = u
-            v[i, 1] = 0.0
-            v[i, 2] = 0.0
+    rotation Omega J about (0, *, cz) in a turn, translation (u, 0, 0) if omega == 0.
+    Whole columns: numpy from Python, the same elementwise operations compiled (arc_couplings)."""
+    if omega != 0.0:
+        v[:, 0] = omega * (r[:, 2] - cz)
+        v[:, 1] = 0.0
+        v[:, 2] = -omega * r[:, 0]
+    else:
+        v[:, 0] = u
+        v[:, 1] = 0.0
+        v[:, 2] = 0.0
 
 
-@njit(inline="always")
 def eq_residual(r, v, prm, omega, cz, u, acc, ten, g):
     """g_i = acc_i(r, v(r)) + Omega^2 (r_i - c)_h (m/s^2), i = 0..N-1; returns max strain."""
     set_rigid(r, v, omega, cz, u)
     emax = rhs(r, v, prm, acc, ten)
     n = r.shape[0] - 1
     w2 = omega * omega
-    for i in range(n):
-        g[i, 0] = acc[i, 0] + w2 * r[i, 0]
-        g[i, 1] = acc[i, 1]
-        if omega != 0.0:
-            g[i, 2] = acc[i, 2] + w2 * (r[i, 2] - cz)
-        else:
-            g[i, 2] = acc[i, 2]
+    g[:, 0] = acc[:n, 0] + w2 * r[:n, 0]
+    g[:, 1] = acc[:n, 1]
+    if omega != 0.0:
+        g[:, 2] = acc[:n, 2] + w2 * (r[:n, 2] - cz)
+    else:
+        g[:, 2] = acc[:n, 2]
     return emax
 
 
-@njit(inline="always")
 def eq_jacobian(r, v, prm, psoft, omega, acc0, lo, di, up):
     """Blocks dg_i/dr_j (1/s^2) of the steady-state residual: the rigid-motion rhs Jacobian
     (implicit.acc_jacobians: analytic axial law, colored differences for the rest) plus the
     centripetal term Omega^2 on x and z.  v must be the rigid velocities of r."""
     acc_jacobians(r, v, prm, psoft, acc0, lo, di, up, lo, di, up, False, True, omega)
     w2 = omega * omega
-    for i in range(r.shape[0] - 1):
-        di[i, 0, 0] += w2
-        di[i, 2, 2] += w2
+    di[:, 0, 0] += w2
+    di[:, 2, 2] += w2
 
 
-@njit(inline="always")
 def _norm(g):
+    """|g| (2-norm), the squares summed in g's order (as a compiled loop sums them)."""
     s = 0.0
-    for i in range(g.shape[0]):
-        for a in range(3):
-            s += g[i, a] * g[i, a]
+    for x in g.ravel().tolist():
+        s += x * x
     return math.sqrt(s)
 
 
-@njit(inline="always")
 def _maxabs(g):
-    m = 0.0
-    for i in range(g.shape[0]):
-        for a in range(3):
-            if abs(g[i, a]) > m:
-                m = abs(g[i, a])
-    return m
+    """max |g_k|, at least 0; a NaN is passed over (as the compiled loop's comparison does)."""
+    a = np.abs(g)
+    return float(np.max(a, initial=0.0, where=~np.isnan(a)))
 
 
-@njit
 def newton_equilibrium(r, v, prm, omega, cz, u, xtol, gtol, max_iter, info):
     """Solve g(r) = 0 in place (r: (N+1, 3), node N fixed).  Damped Newton: full steps while
     |g| falls, else halving (down to 1/1024; then the step is taken anyway).
@@ -141,11 +136,7 @@ def newton_equilibrium(r, v, prm, omega, cz, u, xtol, gtol, max_iter, info):
     gt = np.empty((n, 3))
     dx = np.empty((n, 3))
     r0 = np.empty((n + 1, 3))
-    lo = np.zeros((n, 3, 3))
-    di = np.zeros((n, 3, 3))
-    up = np.zeros((n, 3, 3))
-    sinv = np.zeros((n, 3, 3))
-    cp = np.zeros((n, 3, 3))
+    lo, di, up, sinv, cp = (np.zeros((n, 3, 3)) for _ in range(5))
     psoft = soft_params(prm)
     code = 1
     emax = eq_residual(r, v, prm, omega, cz, u, acc, ten, g)
@@ -161,13 +152,9 @@ def newton_equilibrium(r, v, prm, omega, cz, u, xtol, gtol, max_iter, info):
         if not block_factor(lo, di, up, sinv, cp):
             code = 2
             break
-        for i in range(n):
-            for a in range(3):
-                dx[i, a] = -g[i, a]
+        np.negative(g, out=dx)
         block_solve(lo, sinv, cp, dx, dx)
-        for i in range(n + 1):
-            for a in range(3):
-                r0[i, a] = r[i, a]
+        r0[:] = r
         lam = 1.0
         while True:
             arc_update(r0, dx, lam, r)
@@ -177,13 +164,8 @@ def newton_equilibrium(r, v, prm, omega, cz, u, xtol, gtol, max_iter, info):
                 break
             lam *= 0.5
         it += 1
-        step = 0.0
-        for i in range(n):
-            for a in range(3):
-                d = abs(r[i, a] - r0[i, a])
-                if d > step:
-                    step = d
-                g[i, a] = gt[i, a]
+        step = _maxabs(r[:n] - r0[:n])
+        g[:] = gt
         nrm = nt
         gmax = _maxabs(g)
         # converged; or stagnating at the round-off level (a plateau within 1e4 xtol); and
@@ -200,7 +182,6 @@ def newton_equilibrium(r, v, prm, omega, cz, u, xtol, gtol, max_iter, info):
     return code
 
 
-@njit
 def rotating_jacobian(r, v, prm, omega, cz, u, out):
     """The 6N x 6N linearization A of the turning-frame equations of motion about the
     equilibrium r (module doc), dense, state order (q_0..q_{N-1}, u_0..u_{N-1}), 3 components
@@ -212,39 +193,31 @@ def rotating_jacobian(r, v, prm, omega, cz, u, out):
     set_rigid(r, v, omega, cz, u)
     rhs(r, v, prm, acc0, ten)
     psoft = soft_params(prm)
-    lo_r = np.zeros((n, 3, 3))
-    di_r = np.zeros((n, 3, 3))
-    up_r = np.zeros((n, 3, 3))
-    lo_v = np.zeros((n, 3, 3))
-    di_v = np.zeros((n, 3, 3))
-    up_v = np.zeros((n, 3, 3))
+    lo_r, di_r, up_r, lo_v, di_v, up_v = (np.zeros((n, 3, 3)) for _ in range(6))
     acc_jacobians(r, v, prm, psoft, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, False, True,
                   omega)
-    dlo = np.zeros((n, 3, 3))
-    ddi = np.zeros((n, 3, 3))
-    dup = np.zeros((n, 3, 3))
+    dlo, ddi, dup = (np.zeros((n, 3, 3)) for _ in range(3))
     acc_jacobians(r, v, prm, psoft, acc0, dlo, ddi, dup, lo_v, di_v, up_v, True, False,
                   omega)  # A_v (its non-rigid A_r is not needed)
     m3 = 3 * n
-    for i in range(m3):
-        out[i, m3 + i] = 1.0  # dq/dt = u
+    k = np.arange(m3)
+    out[k, m3 + k] = 1.0  # dq/dt = u
+    i = np.arange(n)
+    for a in range(3):
+        row = m3 + 3 * i + a
+        for b in range(3):
+            out[row, 3 * i + b] = di_r[:, a, b]
+            out[row, m3 + 3 * i + b] = di_v[:, a, b]
+            out[row[1:], 3 * (i[1:] - 1) + b] = lo_r[1:, a, b]
+            out[row[1:], m3 + 3 * (i[1:] - 1) + b] = lo_v[1:, a, b]
+            out[row[:-1], 3 * (i[:-1] + 1) + b] = up_r[:-1, a, b]
+            out[row[:-1], m3 + 3 * (i[:-1] + 1) + b] = up_v[:-1, a, b]
+    # centrifugal: d/dq of -W^2 (q - c) = +Omega^2 on x, z;  Coriolis -2 W u
     w2 = omega * omega
-    for i in range(n):
-        for a in range(3):
-            for b in range(3):
-                out[m3 + 3 * i + a, 3 * i + b] = di_r[i, a, b]
-                out[m3 + 3 * i + a, m3 + 3 * i + b] = di_v[i, a, b]
-                if i > 0:
-                    out[m3 + 3 * i + a, 3 * (i - 1) + b] = lo_r[i, a, b]
-                    out[m3 + 3 * i + a, m3 + 3 * (i - 1) + b] = lo_v[i, a, b]
-                if i < n - 1:
-                    out[m3 + 3 * i + a, 3 * (i + 1) + b] = up_r[i, a, b]
-                    out[m3 + 3 * i + a, m3 + 3 * (i + 1) + b] = up_v[i, a, b]
-        # centrifugal: d/dq of -W^2 (q - c) = +Omega^2 on x, z;  Coriolis -2 W u
-        out[m3 + 3 * i + 0, 3 * i + 0] += w2
-        out[m3 + 3 * i + 2, 3 * i + 2] += w2
-        out[m3 + 3 * i + 0, m3 + 3 * i + 2] -= 2.0 * omega
-        out[m3 + 3 * i + 2, m3 + 3 * i + 0] += 2.0 * omega
+    out[m3 + 3 * i, 3 * i] += w2
+    out[m3 + 3 * i + 2, 3 * i + 2] += w2
+    out[m3 + 3 * i, m3 + 3 * i + 2] -= 2.0 * omega
+    out[m3 + 3 * i + 2, m3 + 3 * i] += 2.0 * omega
 
 
 @njit

@@ -245,7 +245,7 @@ def mass_blocks(r, prm, mb):
             mb[i, a, a] += m
 
 
-@njit(inline="always")
+@njit(inline="always", python=True)
 def soft_params(prm):
     """The parameter vector without the axial law (EA = c_int = 0 on every segment): every
     load but tension."""
@@ -526,10 +526,9 @@ def assemble_ws(r, v, prm, s_lo_r, s_di_r, s_up_r, s_lo_v, s_di_v, s_up_v, lo_r,
                     mat[i, a, b] = tmp[a, b]
 
 
-# inline: a thin wrapper (two allocations, two calls) of the steady state and the stability
-# line; as a dispatcher of its own it was compiled, and its callees' code linked in and
-# optimized by LLVM, once more (~0.9 CPU s of a first run: benchmarks/bench_compile.py)
-@njit(inline="always")
+# Python: a thin wrapper (two allocations, two kernel calls) of the steady state and the
+# stability line (lumped/equilibrium.py); compiled, it cost its callees' code linked in and
+# optimized by LLVM once more (~0.9 CPU s of a first run: benchmarks/bench_compile.py)
 def acc_jacobians(r, v, prm, psoft, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, with_v,
                   rigid, omega):
     """soft_jacobians + assemble_ws: the full A_r (and A_v) at (r, v) (see soft_jacobians)."""

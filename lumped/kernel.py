@@ -356,7 +356,7 @@ def _rhs(r, v, prm, acc, tension, general, profile=None, arc=None):
     return eps_max
 
 
-@njit(inline="always")  # a one-line wrapper: no dispatcher (and LLVM pass) of its own
+@njit(inline="always", python=True)  # a one-line wrapper: no dispatcher of its own; Python
 def rhs(r, v, prm, acc, tension):
     """Accelerations of the free nodes 0..N-1 (m/s^2) into acc (n, 3); segment tensions (N)
     into tension (N,).  r, v: (N+1, 3) node positions (m) and velocities (m/s), node N on the

@@ -48,7 +48,7 @@ def _groups():
     """{group: [(module, kernel, signature)]}: the kernels each group compiles, with the
     argument types the commands call them with (tests/test_precompile.py checks that a run
     compiles exactly these), callees before their callers (the order numba finishes them in
-    one process), the entry points (:data:`KERNELS`) last."""
+    one process)."""
     from numba import types as t
 
     f8, i8, u1, u4, f4, b1 = t.float64, t.int64, t.uint8, t.uint32, t.float32, t.boolean
@@ -57,7 +57,7 @@ def _groups():
         return t.Array(dt, nd, "C")
 
     a1, a2, a3, a4 = a(f8, 1), a(f8, 2), a(f8, 3), a(f8, 4)
-    eq, im, ke = "towline.lumped.equilibrium", "towline.lumped.implicit", "towline.lumped.kernel"
+    im, ke = "towline.lumped.implicit", "towline.lumped.kernel"
     six = t.UniTuple(a3, 6)
     # what the equilibrium (towline steady's stability line; towline simulate's initial
     # state) and the implicit stepper share: the right-hand side, the Jacobians, the block
@@ -73,17 +73,13 @@ def _groups():
         (im, "block_solve", (a3, a3, a3, a2, a2)),
         (im, "arc_update", (a2, a2, f8, a2)),
     ]
-    newton = (eq, "newton_equilibrium", (a2, a2, a1, f8, f8, f8, f8, f8, i8, a1))
     return {
-        # the stability line of towline steady (lumped/equilibrium.py)
-        "stability": shared + [
-            newton,
-            (eq, "rotating_jacobian", (a2, a2, a1, f8, f8, f8, a2)),
-        ],
-        # towline simulate's initial state and the implicit stepper's block
+        # the stability line of towline steady (lumped/equilibrium.py: Python's Newton and
+        # linearization call these)
+        "stability": shared,
+        # towline simulate's initial state (the same) and the implicit stepper's block
         # (lumped/implicit.py run_block)
         "implicit": shared + [
-            newton,
             (ke, "_set_vehicle", (a2, a2, f8, f8, a2, a2, a1)),
             (im, "_vehicle_w", (a2, a2, f8, f8, a2, a2, a1, a1, t.none)),
             (im, "weight_scale", (a1,)),
@@ -117,8 +113,9 @@ def _groups():
 #: importing numba's types (what start() registers as pending: the command's first call of
 #: one of them makes it join in, :func:`_helper`)
 KERNELS = {
-    "stability": ("lumped.equilibrium.newton_equilibrium", "lumped.equilibrium.rotating_jacobian"),
-    "implicit": ("lumped.equilibrium.newton_equilibrium", "lumped.implicit.run_block"),
+    # the steady state's first compiled call is the right-hand side (lumped/equilibrium.py)
+    "stability": ("lumped.kernel._rhs",),
+    "implicit": ("lumped.kernel._rhs", "lumped.implicit.run_block"),
     "logs": ("logs._encode.encode_samples", "logs._encode.encode_scene",
              "logs.rerun_sink._cable_kernel"),
 }
