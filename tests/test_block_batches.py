@@ -7,6 +7,7 @@ tolerance reset), the run's end; the fixed-duration turn ends by time inside a b
 
 from __future__ import annotations
 
+import math
 import tomllib
 
 import numpy as np
@@ -35,6 +36,9 @@ until = "converged"
 
 def _run(text: str, stepper: str, batch_samples: int, monkeypatch):
     monkeypatch.setattr(S, "BATCH_SAMPLES", batch_samples)
+    # a batch also ends after BATCH_SECONDS of wall time: on a loaded machine that could end
+    # every batch before the decision the test needs inside one
+    monkeypatch.setattr(S, "BATCH_SECONDS", math.inf)
     sc = build_system(tomllib.loads(text))
     opts = options_from_section(sc.sections.get("lumped", {}), stepper=stepper)
     legs, start = path_from_section(dict(sc.sections.get("path", {})), sc.system.tow)

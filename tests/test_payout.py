@@ -407,6 +407,9 @@ def test_batches_of_blocks_with_a_winch_run_as_one_block_at_a_time(stepper, monk
 
     def run(batch):
         monkeypatch.setattr(S, "BATCH_SAMPLES", batch)
+        # a batch also ends after BATCH_SECONDS of wall time (a loaded machine: every batch
+        # could end before the leg's decision)
+        monkeypatch.setattr(S, "BATCH_SECONDS", math.inf)
         sim = _sim(legs, stepper)
         calls = []
         adv = sim.stepper.advance
