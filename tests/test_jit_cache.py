@@ -193,6 +193,48 @@ def test_numbas_own_loading_reads_the_same_cache(tmp_path):
     assert run(code, False) == ["3.0", "11.0"]  # both loaded by numba
 
 
+IR = r"""
+import re, sys
+from numba.core.types import functions
+import towline.jit as j
+from towline import precompile
+from towline.lumped import kernel
+from towline.logs import _encode
+print("memo" if functions.BaseFunction.get_call_type.__qualname__.startswith("_CallTypes")
+      else "numba")
+kernels = [(getattr(m, n), sig) for m, n, sig in
+           [(kernel, *x[1:]) for x in precompile._groups()["stability"][:1]]
+           + [(_encode, *x[1:]) for x in precompile._groups()["logs"][1:2]]]
+with open(sys.argv[1], "w") as f:
+    for d, sig in kernels:
+        d.compile(sig)
+        for ir in d.inspect_llvm().values():
+            # names carry a counter of the functions compiled so far in the process
+            f.write(re.sub(r"B[0-9]+v[0-9]+B", "BvB", ir))
+"""
+
+
+@_FAST
+def test_typing_with_the_remembered_call_types_compiles_the_same_code(tmp_path):
+    """towline/jit.py remembers numba's typing of each kind of call (_CallTypes): the
+    right-hand side (an error_model="numpy" kernel, scalar arithmetic, inlined helpers, the
+    current profile's table) and the MCAP scene encoder (integer @overloads: int(), min,
+    max, compiled per caller's flags) compiled that way give the LLVM IR numba's own typing
+    gives (TOWLINE_FAST_LOAD=0), character for character but the counter in the names."""
+    out = {}
+    for fast in ("0", "1"):
+        env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / f"cache{fast}"),
+                   TOWLINE_FAST_LOAD=fast, TOWLINE_PRECOMPILE="0")
+        ir = tmp_path / f"ir{fast}.ll"
+        p = subprocess.run([sys.executable, "-c", IR, str(ir)], env=env, capture_output=True,
+                           text=True, timeout=600)
+        assert p.returncode == 0, p.stderr[-2000:]
+        out[fast] = (p.stdout.split(), ir.read_text())
+    assert out["0"][0] == ["numba"] and out["1"][0] == ["memo"]
+    assert len(out["1"][1]) > 100_000 and "define" in out["1"][1]
+    assert out["1"][1] == out["0"][1]
+
+
 @_FAST
 def test_first_call_typing_of_arrays_is_numbas():
     """towline/jit.py types an exact ndarray argument itself (numba's own rule, without the

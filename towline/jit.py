@@ -162,6 +162,60 @@ FAST_LOAD = _fast_load_possible()
 if FAST_LOAD:
     from numba.core.runtime import _nrt_python as _nrt_c  # noqa: E402
 
+
+class _CallTypes:
+    """numba's typing of a call of a built-in function or operator
+    (``types.BaseFunction.get_call_type``), remembered per function type, typing context,
+    target, the caller's compile flags and argument types.  numba types each call anew: it tries the function's templates
+    in order (an arithmetic operator's NumPy ufunc rules before the scalar ones), for every
+    ``a * b`` of every kernel; a first run's kernels type ~6000 calls of ~160 distinct kinds,
+    ~8 % of their compile time.  The answer is the same signature every time (a function type
+    is interned by its templates: a registration that adds templates makes a new type), so
+    the remembered one is returned; a typing that fails is not remembered (numba goes on to
+    its next candidate, as before).  The compiled code is the same (tests/test_jit_cache.py
+    compares the LLVM IR with and without: equal but for the counter numba puts in names).  Only with the numba
+    versions the fast load was checked against (:data:`FAST_LOAD`); ``TOWLINE_FAST_LOAD=0``
+    types every call as numba does."""
+
+    def __init__(self, original):
+        self.original = original
+        self.memo: dict = {}
+
+    def install(self):
+        from numba.core import targetconfig
+        from numba.core.target_extension import get_local_target
+        from numba.core.types import functions as _functions
+
+        flags = targetconfig.ConfigStack.top_or_none
+
+        memo, original = self.memo, self.original
+
+        def get_call_type(fnty, context, args, kws):
+            try:
+                # the compile flags of the caller too: an @overload's implementation is
+                # compiled with them (numba keys its own cache of those on them)
+                key = (id(fnty), id(context), get_local_target(context), flags(), args,
+                       tuple(sorted(kws.items())) if kws else ())
+                hit = memo.get(key)
+            except TypeError:  # an unhashable argument type: numba's own way
+                return original(fnty, context, args, kws)
+            if hit is not None and hit[0] is fnty and hit[1] is context:
+                return hit[2]
+            sig = original(fnty, context, args, kws)
+            if sig is not None:
+                memo[key] = (fnty, context, sig)  # (the objects: their ids stay theirs)
+            return sig
+
+        _functions.BaseFunction.get_call_type = get_call_type
+
+
+if FAST_LOAD:
+    from numba.core import targetconfig as _targetconfig  # noqa: E402
+    from numba.core.types import functions as _functions  # noqa: E402
+
+    if hasattr(_targetconfig.ConfigStack, "top_or_none"):
+        _CallTypes(_functions.BaseFunction.get_call_type).install()
+
 # numba reads NUMBA_CACHE_DIR once, when numba.core.config is first imported: a module that
 # imported numba before this one (lumped/kernel.py needs numba.types, for example) left it
 # empty, and numba then cached beside the sources, keyed on each file's own time stamp: an
