@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/bench_implicit.py            # ~5-10 min on 2 shared cores
     .venv/bin/python benchmarks/bench_implicit.py --quick    # shorter window, no MoorDyn search
+    .venv/bin/python benchmarks/bench_implicit.py --steady-state-only   # section 3 alone
 
 Prints:
 1. The default turn-entry transient (`towline simulate`'s default: Fig. 5, 6 kn into a 1000 ft
@@ -227,9 +228,14 @@ def main():
     ap.add_argument("--window", type=float, default=None, help="entry window (s), default 600")
     ap.add_argument("--no-moordyn", action="store_true")
     ap.add_argument("--no-whoi", action="store_true", help="skip the WHOI-like turn entry")
+    ap.add_argument("--steady-state-only", action="store_true",
+                    help="section 3 alone (the discrete steady state)")
     args = ap.parse_args()
     window = args.window or (200.0 if args.quick else 600.0)
     s = fig5()
+    if args.steady_state_only:
+        steady_state(s, args.quick)
+        return
     n = 100
     res, w_rk = transient(s, n, window, args.quick)
     ok = {k: v for k, v in res.items() if k.startswith("implicit") and v[1] <= 1e-3}
