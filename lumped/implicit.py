@@ -215,6 +215,55 @@ def fd_jacobians(r, v, prm, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, with_v):
                                 lo_v[i + 1, a, k] = (acc[i + 1, a] - acc0[i + 1, a]) * ih
 
 
+@njit
+def balance(r, v, prm, target, tol, maxit):
+    """Move the free nodes 0..N-1 (r, (N+1, 3) m, in place; v stays) until rhs(r, v) equals
+    target (N, 3; m/s^2): Newton with the colored-difference Jacobian d acc / d r
+    (fd_jacobians) and block Thomas, until its last correction is below tol (m) in every
+    component, in at most maxit iterations.  Returns True then; else False with r as it was
+    (a singular pivot block, a non-finite correction, or maxit).  What lumped/winch.py
+    WinchRun.keep_accelerations does after nodes go in or out, in one compiled call."""
+    n = r.shape[0] - 1
+    acc = np.empty_like(r)
+    ten = np.empty(n)
+    lo = np.zeros((n, 3, 3))
+    di = np.zeros((n, 3, 3))
+    up = np.zeros((n, 3, 3))
+    sinv = np.zeros((n, 3, 3))
+    cp = np.zeros((n, 3, 3))
+    res = np.empty((n, 3))
+    dx = np.empty((n, 3))
+    r0 = r.copy()
+    for _ in range(maxit):
+        rhs(r, v, prm, acc, ten)
+        fd_jacobians(r, v, prm, acc, lo, di, up, lo, di, up, False)
+        if not block_factor(lo, di, up, sinv, cp):
+            break
+        for i in range(n):
+            for c in range(3):
+                res[i, c] = target[i, c] - acc[i, c]
+        block_solve(lo, sinv, cp, res, dx)
+        big = 0.0
+        finite = True
+        for i in range(n):
+            for c in range(3):
+                if not math.isfinite(dx[i, c]):
+                    finite = False
+                elif abs(dx[i, c]) > big:
+                    big = abs(dx[i, c])
+        if not finite:
+            break
+        for i in range(n):
+            for c in range(3):
+                r[i, c] += dx[i, c]
+        if big < tol:
+            return True
+    for i in range(n + 1):
+        for c in range(3):
+            r[i, c] = r0[i, c]
+    return False
+
+
 # ----------------------------------------------------------------------------- split Jacobian
 @njit
 def mass_blocks(r, prm, mb):

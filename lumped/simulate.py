@@ -92,9 +92,12 @@ class _BlockEnd:
 class _Buffers:
     """A batch's sample buffers: positions (m), velocities (m/s), tensions (N) and global
     steps of up to rows samples of a line of n nodes.  With a winch (n: the stream's node
-    count, lumped/winch.py) a batch goes on across a node going in or out: each block is
-    stepped into buffers of the line's own node count (kernel()), then put into the batch's
-    rows padded as WinchRun.pad does, with each sample's node count and top tension."""
+    count, lumped/winch.py) a batch goes on across a node going in or out: each block's
+    stepper writes its samples into the first columns of its rows (the steppers write a
+    line's own nodes and segments only), put() notes the block's node count, and finish()
+    pads the rows of the batch as WinchRun.pad does and takes each sample's top tension, once
+    per node count in the batch (per block, those array operations cost a sixth of a cheap
+    implicit block)."""
 
     def __init__(self, rows: int, n: int, winch: bool):
         self.r = np.zeros((rows, n, 3))
@@ -103,32 +106,31 @@ class _Buffers:
         self.step = np.zeros(rows, dtype=np.int64)
         self.nodes = np.zeros(rows, dtype=np.int64) if winch else None
         self.top = np.zeros(rows) if winch else None
-        self._own: dict[int, tuple] = {}
 
-    def kernel(self, s1: int, cap: int, n: int) -> tuple:
+    def kernel(self, s1: int, cap: int) -> tuple:
         """The four arrays a stepper writes the samples of a block into (from row s1, cap
-        rows; n: the line's node count)."""
-        if self.nodes is None:
-            return (self.r[s1:s1 + cap], self.v[s1:s1 + cap], self.ten[s1:s1 + cap],
-                    self.step[s1:s1 + cap])
-        if n not in self._own:
-            self._own[n] = (np.zeros((cap, n, 3)), np.zeros((cap, n, 3)),
-                            np.zeros((cap, n - 1)), np.zeros(cap, dtype=np.int64))
-        return self._own[n]
+        rows)."""
+        return (self.r[s1:s1 + cap], self.v[s1:s1 + cap], self.ten[s1:s1 + cap],
+                self.step[s1:s1 + cap])
 
-    def put(self, s1: int, ns: int, own: tuple) -> None:
-        """A winch run's block: its ns samples (in own, from kernel()) to rows s1.."""
-        if self.nodes is None:
+    def put(self, s1: int, ns: int, n: int) -> None:
+        """A winch run's block: its ns samples at rows s1.. are of a line of n nodes."""
+        if self.nodes is not None:
+            self.nodes[s1:s1 + ns] = n
+
+    def finish(self, ns: int) -> None:
+        """A winch run's batch of ns samples: each row padded to the stream's nodes (the
+        nodes on the drum at the vehicle node, their segments 0 N) and its top tension."""
+        if self.nodes is None or ns == 0:
             return
-        r, v, ten, step = own
-        n = r.shape[1]
-        b = slice(s1, s1 + ns)
-        self.r[b, :n], self.r[b, n:] = r[:ns], r[:ns, n - 1:n]
-        self.v[b, :n], self.v[b, n:] = v[:ns], v[:ns, n - 1:n]
-        self.ten[b, :n - 1], self.ten[b, n - 1:] = ten[:ns], 0.0
-        self.step[b] = step[:ns]
-        self.nodes[b] = n
-        self.top[b] = top_tension_at_vehicle(ten[:ns])
+        nodes = self.nodes[:ns]
+        for n in np.unique(nodes):
+            n = int(n)
+            rows = np.flatnonzero(nodes == n)
+            self.r[rows, n:] = self.r[rows, n - 1:n]
+            self.v[rows, n:] = self.v[rows, n - 1:n]
+            self.ten[rows, n - 1:] = 0.0
+            self.top[rows] = top_tension_at_vehicle(self.ten[rows, :n - 1])
 
 
 def _version() -> str:
@@ -911,15 +913,14 @@ class Simulation:
         t_next = starts[0] if starts and math.isfinite(starts[0]) else math.inf
         while True:
             wr = self.winch
-            own = buf.kernel(s1, cap, self.r.shape[0])
             code, done, ns = self.stepper.advance(
                 self.r, self.v, self.t_origin, self.step, nsteps, self.dt, self.k_out,
-                self.prm, self.path.pieces, self.path.table, self.path.y0, *own, self.ist,
-                None if wr is None else wr.wch)
+                self.prm, self.path.pieces, self.path.table, self.path.y0,
+                *buf.kernel(s1, cap), self.ist, None if wr is None else wr.wch)
             self.step += done
             if wr is not None:  # prm and the line at the state's time (at this block end)
                 wr.sync(self.t_origin + self.step * self.dt)
-                buf.put(s1, ns, own)
+                buf.put(s1, ns, self.r.shape[0])
             s1 += ns
             ends.append(_BlockEnd(code, s1, self.step, self.r.copy(), self.v.copy(),
                                   None if self.ist is None else self.ist.copy(),
@@ -945,6 +946,7 @@ class Simulation:
         Returns (the last block's stepper code, the verdict that ends the run or '', the
         samples kept or None)."""
         ns = ends[-1].samples
+        buf.finish(ns)
         steps = buf.step[:ns].copy()
         batch = (self._make_block(steps, buf.r[:ns], buf.v[:ns], buf.ten[:ns],
                                   None if buf.nodes is None else buf.nodes[:ns],

@@ -102,6 +102,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -402,6 +403,12 @@ class Line:
 
     def special_top(self) -> bool:
         """Node N-1 may not be removed: the end body, an in-line body or a section joint."""
+        return self._special_top
+
+    @cached_property
+    def _special_top(self) -> bool:
+        # a line's nodes, bodies and sections never change (a split or merge makes a new
+        # Line; only L0 is updated in place), and WinchRun.steps asks at every block
         n = self.n
         if n == 1:
             return True
@@ -666,30 +673,13 @@ class WinchRun:
         """Move the free nodes (r, in place; the velocities v stay) so that each has the
         acceleration target (n, 3; m/s^2) under the line's prm as it now is: Newton on
         rhs(r) = target with the colored-difference Jacobian d acc / d r (lumped/implicit.py
-        fd_jacobians, block Thomas), until the last correction is below BALANCE_TOL of L_nom
-        (module docstring).  Returns False, r as it was, if that fails in BALANCE_ITER."""
-        from .implicit import block_factor, block_solve, fd_jacobians
-        from .kernel import rhs
+        balance: fd_jacobians, block Thomas, in one compiled call), until the last correction
+        is below BALANCE_TOL of L_nom (module docstring).  Returns False, r as it was, if that
+        fails in BALANCE_ITER."""
+        from .implicit import balance
 
-        n = self.line.n
-        acc = np.empty_like(r)
-        ten = np.empty(n)
-        lo, di, up, sinv, cp = (np.zeros((n, 3, 3)) for _ in range(5))
-        dx = np.empty((n, 3))
-        r0 = r.copy()
-        for _ in range(BALANCE_ITER):
-            rhs(r, v, self.prm, acc, ten)
-            fd_jacobians(r, v, self.prm, acc, lo, di, up, lo, di, up, False)
-            if not block_factor(lo, di, up, sinv, cp):
-                break
-            block_solve(lo, sinv, cp, np.ascontiguousarray(target - acc[:n]), dx)
-            if not np.all(np.isfinite(dx)):
-                break
-            r[:n] += dx
-            if float(np.max(np.abs(dx))) < BALANCE_TOL * self.line.l_nom:
-                return True
-        r[:] = r0
-        return False
+        return bool(balance(r, v, self.prm, target, BALANCE_TOL * self.line.l_nom,
+                            BALANCE_ITER))
 
     def steps(self, t_origin: float, step: int, nsteps: int, dt: float) -> int:
         """nsteps cut where the top segment leaves its bounds (a node goes in or out there,
