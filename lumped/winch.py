@@ -126,6 +126,9 @@ EDGE = 1e-9
 #: BALANCE_ITER iterations
 BALANCE_TOL = 1e-6
 BALANCE_ITER = 8
+#: a block is cut where the top segment would pass HI_CUT L_nom (a node goes in at block ends
+#: once it is past 2 L_nom: Line.hi_cut)
+HI_CUT = 2.5
 #: s, a schedule piece starting this close after a step's start is taken as passed already
 #: (next_kink): a step that landed on a kink ends a rounding error off it
 KINK_GAP = 1e-9
@@ -398,8 +401,15 @@ class Line:
 
     @property
     def hi(self) -> float:
-        """m, a top segment longer than this gets a node inserted."""
+        """m, a top segment longer than this gets a node inserted (at a block end)."""
         return 2.0 * self.l_nom * (1.0 + EDGE)
+
+    @property
+    def hi_cut(self) -> float:
+        """m, a block is cut where the top segment would grow past this (HI_CUT L_nom): a
+        node goes in at the first block end after the top passes hi, unless that block
+        pays out more than (HI_CUT - 2) L_nom."""
+        return HI_CUT * self.l_nom * (1.0 + EDGE)
 
     def special_top(self) -> bool:
         """Node N-1 may not be removed: the end body, an in-line body or a section joint."""
@@ -646,6 +656,7 @@ class WinchRun:
         acc = np.empty_like(r)
         rhs(r, v, self.prm, acc, np.empty(self.line.n))
         target = acc[:-1]  # each free node's acceleration (m/s^2) before
+        new = []  # the nodes put in (their indices in the line as it ends)
         while True:
             top = self.line.top_of(d)
             n_old = self.line.n + 1
@@ -653,9 +664,11 @@ class WinchRun:
             if change > 0:
                 self.line, r, v = self.line.split(top, r, v, rate)
                 target = np.insert(target, n_old - 1, target[-1], axis=0)
+                new.append(n_old - 1)
             elif change < 0:
                 self.line, r, v = self.line.merge(top, r, v, rate)
                 target = np.delete(target, n_old - 2, axis=0)
+                new = [i for i in new if i < n_old - 2]
             else:
                 break
             ist = stepper.resize_state(ist, n_old, change)
@@ -666,8 +679,40 @@ class WinchRun:
                               f"{self.n_stream} planned")
         r, v = np.ascontiguousarray(r), np.ascontiguousarray(v)
         self.repack(t)
-        self.keep_accelerations(r, v, np.ascontiguousarray(target))
+        target = np.ascontiguousarray(target)
+        if self.keep_accelerations(r, v, target) and rate > 0.0 and new:
+            # the new nodes follow the payout (their velocities change, and with them the
+            # drag: the nodes move again to the accelerations they had)
+            self.follow_the_payout(new, d, rate, r, v)
+            self.keep_accelerations(r, v, target)
         return True, r, v, ist
+
+    def follow_the_payout(self, new, d: float, rate: float, r: np.ndarray,
+                          v: np.ndarray) -> None:
+        """The nodes put in (indices new) after keep_accelerations moved them off their
+        chords: each node's offset from the chord between the node below it and the vehicle
+        grows as cable comes off the drum, and its velocity (v, in place) takes that growth,
+        ``(dD/dt / L_above) delta_perp`` (delta_perp: the node's offset perpendicular to the
+        chord, m; L_above: the unstretched length from the node to the vehicle, m; dD/dt > 0:
+        paying out); the free nodes then share the momentum that added, so the line's
+        momentum is unchanged (module docstring).  Why: a node between segments of lengths
+        a and b balances its share of the weight and drag, w (a + b) / 2, with the kink
+        T (1/a + 1/b) delta, so delta = w a b / (2 T) grows with the top segment b at
+        delta dD/dt / b.  Without it the node moves with the chord and swings across it at its
+        transverse period (about 1 s in examples/payout-turn.toml), which the implicit
+        stepper's error control resolves with short steps."""
+        n = self.line.n
+        m = P.node_slice(self.prm, P.N_M)
+        dp = np.zeros(3)
+        for i in new:
+            c = r[n] - r[i - 1]
+            c /= np.linalg.norm(c)
+            off = r[i] - r[i - 1]
+            perp = off - (off @ c) * c
+            dv = (rate / (d - float(np.sum(self.line.L0[:i])))) * perp
+            v[i] += dv
+            dp += m[i] * dv
+        v[:n] -= dp / float(np.sum(m))
 
     def keep_accelerations(self, r: np.ndarray, v: np.ndarray, target: np.ndarray) -> bool:
         """Move the free nodes (r, in place; the velocities v stay) so that each has the
@@ -682,10 +727,11 @@ class WinchRun:
                             BALANCE_ITER))
 
     def steps(self, t_origin: float, step: int, nsteps: int, dt: float) -> int:
-        """nsteps cut where the top segment leaves its bounds (a node goes in or out there,
-        between blocks)."""
+        """nsteps cut where the top segment would leave [lo, hi_cut] (a node goes out there
+        or in, between blocks; paying out, a node goes in at the next block end after the
+        top passes hi, so a block is cut only if it pays out more than half a segment)."""
         lo = -math.inf if self.line.special_top() else self.line.lo
-        return int(steps_in_range(self.wch, t_origin, step, nsteps, dt, lo, self.line.hi))
+        return int(steps_in_range(self.wch, t_origin, step, nsteps, dt, lo, self.line.hi_cut))
 
     def pad(self, a: np.ndarray, fill) -> np.ndarray:
         """(k, n_act, ...) sample arrays to the stream's (k, n_stream, ...): the nodes on the

@@ -451,37 +451,86 @@ class replace_advance:
 
 @pytest.mark.parametrize("stepper", STEPPERS)
 def test_a_node_put_in_leaves_every_acceleration_as_it_was(stepper):
-    """Stopped exactly where a node goes in (paying out on a straight tow): after the
-    insertion every free node has the acceleration it had before (the new node its lower
-    neighbour's), the velocities are as Line.split left them, and the tension has no jump at
-    the new node: its two segments' tensions rise from the one below's, the top one at most
-    2 % above the old top segment's (the refined line's chords follow the curved cable more
-    closely, so its strain is a little higher: 1.0 % on this 37.5 m top segment)."""
+    """Stopped at the block end where a node goes in (paying out on a straight tow): after
+    the insertion every free node has the acceleration it had before (the new node its lower
+    neighbour's), the tension has no jump at the new node (its two segments' tensions rise
+    from the one below's, the top one at most 2 % above the old top segment's: the refined
+    line's chords follow the curved cable more closely, so its strain is a little higher),
+    and the velocities are Line.split's but for the new node's offset from the chord growing
+    with the payout (WinchRun.follow_the_payout), its momentum shared by all free nodes: the
+    line's momentum is unchanged."""
+    from towline.lumped import packing as P
     from towline.lumped.kernel import rhs
 
     legs = [Leg(kind="straight", duration=40.0, payout_rate=1.0)]
     probe = _sim(legs, stepper)
-    k = probe.winch.steps(probe.t_origin, 0, 10 ** 9, probe.dt)
+    w0 = probe.winch
+    k_hi = int(WI.steps_in_range(w0.wch, probe.t_origin, 0, 10 ** 9, probe.dt, -math.inf,
+                                 w0.line.hi))  # the top passes 2 L_nom at this step
+    k = -(-k_hi // probe.block_steps) * probe.block_steps  # the block end a node goes in at
     sim = _sim(legs, stepper, max_time=k * probe.dt)
     sim.run()
     wr = sim.winch
     t = sim.t_origin + sim.step * sim.dt
-    assert sim.step == k and wr.needs_resize(t)
+    assert sim.step == k and wr.needs_resize(t) and sim.line.L0[-1] > wr.line.hi
     n = sim.line.n
     acc0, ten0 = np.empty_like(sim.r), np.empty(n)
     rhs(sim.r, sim.v, sim.prm, acc0, ten0)
-    _, _, v_split = sim.line.split(sim.line.top_of(float(wr.deployed(t)[0])), sim.r, sim.v,
-                                   1.0)
+    d = float(wr.deployed(t)[0])
+    _, _, v_split = sim.line.split(sim.line.top_of(d), sim.r, sim.v, 1.0)
     changed, r, v, _ = wr.resize(t, sim.r.copy(), sim.v.copy(), sim.ist, sim.stepper)
     assert changed and r.shape[0] == n + 2
     acc1, ten1 = np.empty_like(r), np.empty(n + 1)
     rhs(r, v, wr.prm, acc1, ten1)
     want = np.concatenate([acc0[:n], acc0[n - 1:n]])
     np.testing.assert_allclose(acc1[:n + 1], want, rtol=0, atol=1e-6)
-    np.testing.assert_array_equal(v, v_split)
     np.testing.assert_array_equal(r[-1], sim.r[-1])
     assert ten0[n - 2] < ten1[n - 1] < ten1[n] < ten0[n - 1] * 1.02
     assert np.max(np.abs(r[:n] - sim.r[:n])) < 0.01 * wr.line.l_nom  # small moves
+    m = P.node_slice(wr.prm, P.N_M)
+    dv = v[:n + 1] - v_split[:n + 1]
+    np.testing.assert_allclose((m[:, None] * dv).sum(axis=0), 0.0, rtol=0,
+                               atol=1e-12 * np.abs(m[:, None] * v[:n + 1]).sum())
+    shift = np.delete(dv, n, axis=0)  # every node but the new one: the same shift
+    np.testing.assert_allclose(shift, np.broadcast_to(shift[0], shift.shape), rtol=0,
+                               atol=1e-15)
+    c = (r[n + 1] - r[n - 1]) / np.linalg.norm(r[n + 1] - r[n - 1])
+    off = r[n] - r[n - 1]
+    perp = off - (off @ c) * c
+    assert np.linalg.norm(perp) > 1e-3  # the new node is off its chord, and follows the payout
+    # (the rate is 1 m/s; after the velocities changed the nodes moved again by a little:
+    # the offset is a few per cent off the one the velocity was made from)
+    np.testing.assert_allclose(dv[n] - shift[0], perp / float(wr.line.L0[-1]), rtol=0.1)
+    np.testing.assert_array_equal(v[-1], sim.v[-1])
+
+
+def test_a_node_put_in_follows_the_payout():
+    """WinchRun.follow_the_payout on a random state: each new node's velocity gains
+    (dD/dt / L_above) times its offset perpendicular to the chord from the node below it to
+    the vehicle (L_above: the unstretched length from the node to the vehicle), and every
+    free node the same shift that keeps the momentum of the free nodes."""
+    from towline.lumped import packing as P
+
+    sim = _sim([Leg(kind="straight", duration=10.0, payout_rate=1.0)], "implicit")
+    wr = sim.winch
+    n = wr.line.n
+    rng = np.random.default_rng(7)
+    r = np.cumsum(rng.normal(size=(n + 1, 3)), axis=0)
+    v = rng.normal(size=(n + 1, 3))
+    v0 = v.copy()
+    d, rate = float(np.sum(wr.line.L0)), 1.3
+    wr.follow_the_payout([n - 1], d, rate, r, v)
+    m = P.node_slice(wr.prm, P.N_M)
+    np.testing.assert_allclose((m[:, None] * v[:n]).sum(axis=0),
+                               (m[:, None] * v0[:n]).sum(axis=0), rtol=1e-13, atol=1e-13)
+    c = (r[n] - r[n - 2]) / np.linalg.norm(r[n] - r[n - 2])
+    off = r[n - 1] - r[n - 2]
+    want = rate / float(wr.line.L0[-1]) * (off - (off @ c) * c)
+    shift = -m[n - 1] * want / m.sum()
+    np.testing.assert_allclose(v[n - 1] - v0[n - 1], want + shift, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(v[:n - 1] - v0[:n - 1], np.broadcast_to(shift, (n - 1, 3)),
+                               rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(v[n], v0[n])
 
 
 def _paying_out_line():

@@ -34,9 +34,9 @@ class TRBDF2:
     def resize_state(self, state, n_nodes, change):
         """The carried state for a line of n_nodes nodes that gains (change +1: a node
         inserted below the vehicle, lumped/winch.py) or loses (-1: node N-1 removed) one: the
-        last derivative of an inserted node is its lower neighbour's, and the next step
-        starts from a quarter of the last (fewer Newton failures after the change in
-        examples/payout-turn.toml's turn than from the full step)."""
+        last derivative of an inserted node is its lower neighbour's; the step size is kept
+        (the inserted node follows the payout, WinchRun.follow_the_payout, so the state after
+        the change is as smooth as before it)."""
         if state is None or state.shape[0] < I.N_IST + 3 * n_nodes:
             return state
         acc = state[I.N_IST:I.N_IST + 3 * (n_nodes - 1)].reshape(-1, 3)
@@ -44,9 +44,7 @@ class TRBDF2:
             acc = np.concatenate([acc, acc[-1:]])
         else:
             acc = np.delete(acc, acc.shape[0] - 1, axis=0)
-        out = np.concatenate([state[:I.N_IST], acc.ravel(), np.zeros(3)])  # room: n nodes
-        out[I.S_H] *= 0.25
-        return out
+        return np.concatenate([state[:I.N_IST], acc.ravel(), np.zeros(3)])  # room: n nodes
 
     def tol(self, state):
         """The local error tolerance in use (fraction of the cable length)."""
