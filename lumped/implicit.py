@@ -41,6 +41,7 @@ from towline.steady.forces import axial_tension
 from . import kernel as K
 from . import packing as P
 from .kernel import rhs
+from .winch import KINK_GAP
 
 
 # ----------------------------------------------------------------------------- 3x3 helpers
@@ -934,6 +935,10 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
         # kink instead of stepping across it (the jump spoils the error estimate: rejections)
         kink = False
         tk = K.winch_kink(winch, t)
+        # the step starts on a kink of the winch's schedule (its rate or acceleration jumps
+        # at t): the line's response to the jump (an axial ringing) needs short steps that no
+        # step before the kink announced
+        on_kink = K.winch_kink(winch, t - 2.0 * KINK_GAP) <= t + KINK_GAP
         if tk < t + hs and not (last and tk > t_end - 1e-9 * hs):
             hs = tk - t
             kink = True
@@ -996,7 +1001,8 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
                 have_jac = False  # retry the step with fresh soft blocks
                 continue
             h = 0.5 * hs
-            hcap = 0.7 * hs
+            if not on_kink:  # (from a kink the error control takes the step down anyway)
+                hcap = 0.7 * hs
             if h < hmin:
                 code = K.BLOWUP_NAN
                 break
@@ -1032,6 +1038,10 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
                 q = math.log(e_rej / err) / math.log(h_rej / hs)
                 if q < 3.0:
                     fac = max(0.2, 0.9 * err ** (-1.0 / max(q, 1.0)))
+            elif on_kink:
+                # the first rejection from a kink: the error falls as h (the order the second
+                # rejection found there, not h^3)
+                fac = max(0.2, 0.9 / err)
             t_rej = t
             h_rej = hs
             e_rej = err

@@ -226,10 +226,9 @@ def pack(*, rho, mu, current, stretch_limit, L0, EA, c_int, sections, bodies,
     kq = [F.quadratic_drag_coefficients(d[j], rho, cd[j], int(ctlaw[j]), ct[j]) for j in range(n)]
     kn = np.array([0.5 * k[0] for k in kq])
     kt = np.array([-0.5 * k[1] for k in kq])
-    fields = {G_L0: L0, G_IL0: 1.0 / L0, G_EA: EA, G_CL: c_int / L0, G_HW: 0.5 * (w * L0),
-              G_HMA: 0.5 * (m_a * L0), G_KN: kn, G_KT: kt,
-              G_D: d, G_CDLAW: cdlaw, G_CD: cd, G_CTLAW: ctlaw, G_CT: ct, G_KS: ks,
-              G_LAY: lay}
+    fields = _length_fields(L0, c_int, w, m_a)
+    fields.update({G_EA: EA, G_KN: kn, G_KT: kt, G_D: d, G_CDLAW: cdlaw, G_CD: cd,
+                   G_CTLAW: ctlaw, G_CT: ct, G_KS: ks, G_LAY: lay})
     if drag_weights is None:
         aw = np.zeros((n, 4))
         aw[:, 1:3] = 0.5
@@ -240,17 +239,11 @@ def pack(*, rho, mu, current, stretch_limit, L0, EA, c_int, sections, bodies,
         fields[f] = aw[:, k]
     for f, a in fields.items():
         prm[seg(n, f):seg(n, f) + n] = a
-    mseg = m * L0
-    nm = np.zeros(n)
-    nm += 0.5 * mseg  # lower half of segment j on node j
-    nm[1:] += 0.5 * mseg[:-1]  # upper half of segment j - 1 on node j
+    nm = _node_masses(m, L0, bodies)
     for k, (nd, rb) in enumerate(bodies):
-        mv, wb, law, cda, dref, cla = (rb[f] for f in (D.B_M, D.B_W, D.B_LAW, D.B_CDA,
-                                                       D.B_DREF, D.B_CLA))
+        wb, law, cda, dref, cla = (rb[f] for f in (D.B_W, D.B_LAW, D.B_CDA, D.B_DREF,
+                                                   D.B_CLA))
         nd = int(nd)
-        if not 0 <= nd < n:
-            raise ValueError(f"point body {k} at node {nd} of {n}")
-        nm[nd] += mv
         o = body(n, k)
         prm[o + B_NODE] = nd
         prm[o + B_W] = wb
@@ -258,12 +251,67 @@ def pack(*, rho, mu, current, stretch_limit, L0, EA, c_int, sections, bodies,
         prm[o + B_CDA] = cda
         prm[o + B_DREF] = dref
         prm[o + B_CLA] = cla
+    _put_node_fields(prm, n, nm)
+    return prm
+
+
+def _length_fields(L0, c_int, w, m_a) -> dict:
+    """The per-segment fields that follow the unstretched length L0 (m): {field: values}
+    from c_int (N s), the wet weight w (N/m) and normal added mass m_a (kg/m) per length."""
+    return {G_L0: L0, G_IL0: 1.0 / L0, G_CL: c_int / L0, G_HW: 0.5 * (w * L0),
+            G_HMA: 0.5 * (m_a * L0)}
+
+
+def _node_masses(m, L0, bodies) -> np.ndarray:
+    """Each free node's mass (kg, (N,)): half of each adjacent segment's m L0 (m: kg/m) plus
+    the virtual mass of the point bodies at it."""
+    n = L0.shape[0]
+    mseg = m * L0
+    nm = np.zeros(n)
+    nm += 0.5 * mseg  # lower half of segment j on node j
+    nm[1:] += 0.5 * mseg[:-1]  # upper half of segment j - 1 on node j
+    for k, (nd, rb) in enumerate(bodies):
+        nd = int(nd)
+        if not 0 <= nd < n:
+            raise ValueError(f"point body {k} at node {nd} of {n}")
+        nm[nd] += rb[D.B_M]
+    return nm
+
+
+def _put_node_fields(prm, n, nm) -> None:
+    """The node fields N_M, N_IA, N_E1, N_E2 of prm (n segments, G_HMA set) from the node
+    masses nm (kg)."""
     h2 = prm[seg(n, G_HMA):seg(n, G_HMA) + n]
     h1 = np.concatenate([[0.0], h2[:-1]])
     a = nm + (h1 + h2)
     for f, v in ((N_M, nm), (N_IA, 1.0 / a), (N_E1, a - h1), (N_E2, a - h2)):
         prm[node(n, f):node(n, f) + n] = v
-    return prm
+
+
+def split_top(prm, L0, c_int, m, w, m_a, bodies) -> np.ndarray:
+    """What pack() gives for the line of prm (n segments) with its top segment split in two
+    of the same section (lumped/winch.py Line.split): L0, c_int, m, w, m_a the new line's
+    (n + 1,) arrays as pack takes them (m, s, kg/m, N/m, kg/m), bodies its point bodies.
+    The fields that do not follow the length are prm's (the new top's the old top's), the
+    rest are pack's arithmetic on the new arrays: the same numbers, without pack's loops over
+    the segments (the winch splits the top at every node it puts in)."""
+    n = int(prm[I_NSEG])
+    n2 = n + 1
+    L0 = np.asarray(L0, dtype=float)
+    out = np.empty(prm.shape[0] + N_SEG_FIELDS + N_NODE_FIELDS)
+    out[:N_HDR] = prm[:N_HDR]
+    out[I_NSEG] = n2
+    out[I_LREF] = float(L0.sum()) / n2
+    out[I_MDOT] = out[I_L0DOT] = 0.0  # (pack's: the winch's state is applied after)
+    old = prm[N_HDR:N_HDR + N_SEG_FIELDS * n].reshape(N_SEG_FIELDS, n)
+    new = out[N_HDR:N_HDR + N_SEG_FIELDS * n2].reshape(N_SEG_FIELDS, n2)
+    new[:, :n] = old
+    new[:, n] = old[:, n - 1]
+    for f, a in _length_fields(L0, c_int, w, m_a).items():
+        new[f] = a
+    out[body(n2, 0):] = prm[body(n, 0):]  # the point bodies and the current's table
+    _put_node_fields(out, n2, _node_masses(m, L0, bodies))
+    return out
 
 
 def node_arc_lengths(prm) -> np.ndarray:

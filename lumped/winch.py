@@ -387,12 +387,27 @@ class Line:
         return Line(L0=np.asarray(L0, dtype=float).copy(), seg=seg, bodies=self.bodies,
                     scalars=self.scalars, zeta=self.zeta, l_nom=self.l_nom)
 
+    def _c_int(self) -> np.ndarray:
+        """N s, each segment's internal damping, zeta L0 sqrt(EA m) (lumped/model.py)."""
+        return self.zeta * self.L0 * np.sqrt(self.seg["EA"] * self.m)
+
+    def top_damping(self) -> float:
+        """N s/m, the top segment's c_int / L0 at L0 = L_nom (pack's arithmetic)."""
+        c = self.zeta * self.l_nom * np.sqrt(self.seg["EA"][-1] * self.m[-1])
+        return float(c / self.l_nom)
+
     def pack(self) -> np.ndarray:
         """prm for the line as it is (lumped/packing.py pack)."""
         s = self.seg
-        c_int = self.zeta * self.L0 * np.sqrt(s["EA"] * self.m)
-        return P.pack(**self.scalars, L0=self.L0, EA=s["EA"], c_int=c_int,
+        return P.pack(**self.scalars, L0=self.L0, EA=s["EA"], c_int=self._c_int(),
                       sections=s["sections"], bodies=self.bodies)
+
+    def pack_split(self, prm: np.ndarray) -> np.ndarray:
+        """pack() of this line, made by split() from the line that prm packs (the same
+        numbers: lumped/packing.py split_top)."""
+        rec = self.seg["sections"]
+        return P.split_top(prm, self.L0, self._c_int(), rec[:, D.S_M], rec[:, D.S_W],
+                           rec[:, D.S_MA], self.bodies)
 
     @property
     def lo(self) -> float:
@@ -596,11 +611,17 @@ class WinchRun:
         self.pieces = schedule(path, self.length0, self.d_min)
         self.wch = self.line.winch(self.pieces)
 
-    def repack(self, t: float) -> None:
-        """prm and the winch array of the line as it is, at time t (s).  The finite-difference
-        scale I_LREF stays the run's (the packing's mean would follow the top segment's length
-        at the moment of packing, and a restart would differ)."""
-        self.prm = self.line.pack()
+    def repack(self, t: float, prm: np.ndarray | None = None) -> None:
+        """prm (the line's pack(), or that packing given) and the winch array of the line as
+        it is, at time t (s).  The finite-difference scale I_LREF stays the run's (the
+        packing's mean would follow the top segment's length at the moment of packing, and a
+        restart would differ)."""
+        self.prm = self.line.pack() if prm is None else prm
+        # the top segment's c_int / L0 as at L_nom: packed at the top's length of the moment,
+        # zeta sqrt(EA m) L0 / L0 differs from it in the last bit for some lengths, and a
+        # restart (restore: packed at the checkpoint's length) would not continue bit for bit
+        n = self.line.n
+        self.prm[P.seg(n, P.G_CL) + n - 1] = self.line.top_damping()
         self.prm[P.I_LREF] = self.lref
         self.wch = self.line.winch(self.pieces)
         apply_at(self.prm, self.wch, t)
@@ -657,18 +678,21 @@ class WinchRun:
         rhs(r, v, self.prm, acc, np.empty(self.line.n))
         target = acc[:-1]  # each free node's acceleration (m/s^2) before
         new = []  # the nodes put in (their indices in the line as it ends)
+        packed = self.prm  # the line's packing as it goes (None: pack it afresh)
         while True:
             top = self.line.top_of(d)
             n_old = self.line.n + 1
             change = self._change(d)
             if change > 0:
                 self.line, r, v = self.line.split(top, r, v, rate)
-                target = np.insert(target, n_old - 1, target[-1], axis=0)
+                target = np.concatenate([target, target[-1:]])
                 new.append(n_old - 1)
+                packed = None if packed is None else self.line.pack_split(packed)
             elif change < 0:
                 self.line, r, v = self.line.merge(top, r, v, rate)
                 target = np.delete(target, n_old - 2, axis=0)
                 new = [i for i in new if i < n_old - 2]
+                packed = None
             else:
                 break
             ist = stepper.resize_state(ist, n_old, change)
@@ -678,7 +702,7 @@ class WinchRun:
             raise SolverError(f"the line grew to {self.line.n + 1} nodes, more than the "
                               f"{self.n_stream} planned")
         r, v = np.ascontiguousarray(r), np.ascontiguousarray(v)
-        self.repack(t)
+        self.repack(t, packed)
         target = np.ascontiguousarray(target)
         if self.keep_accelerations(r, v, target) and rate > 0.0 and new:
             # the new nodes follow the payout (their velocities change, and with them the

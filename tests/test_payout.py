@@ -203,6 +203,59 @@ def test_restart_of_a_payout_continues_bit_for_bit(stepper, tmp_path):
     np.testing.assert_array_equal(rest.v, whole.v)
 
 
+def test_the_packing_at_every_block_end_is_the_one_a_restart_makes():
+    """Along a payout (nodes going in) and a haul-in (nodes going out), the kernels' packing
+    and winch array at every block end are bit for bit what a restart from a checkpoint
+    there makes (WinchRun.restore: the line packed afresh at its current top length): the
+    top segment's damping is packed as at L_nom (packed at the length of the moment it
+    differed in the last bit), and a split is packed as pack() packs the split line."""
+    import copy
+
+    from towline.lumped import simulate as S
+
+    legs = [Leg(kind="straight", duration=40.0, payout_rate=1.0),
+            Leg(kind="straight", duration=20.0, payout_rate=-0.5)]
+    sim = _sim(legs, "implicit")
+    seen = []
+    step_blocks = S.Simulation._step_blocks
+
+    def one_block(self, nsteps, nb, cap, buf):  # a batch of one block: every end is checked
+        ends = step_blocks(self, nsteps, 1, cap, buf)
+        wr = self.winch
+        t = self.t_origin + self.step * self.dt
+        again = copy.copy(wr)
+        again.restore(wr.line.L0.copy(), t)
+        np.testing.assert_array_equal(again.prm, wr.prm)
+        np.testing.assert_array_equal(again.wch, wr.wch)
+        seen.append(wr.line.n)
+        return ends
+
+    S.Simulation._step_blocks = one_block
+    try:
+        sim.run()
+    finally:
+        S.Simulation._step_blocks = step_blocks
+    assert max(seen) > seen[0] and seen[-1] < max(seen)  # nodes went in, then out
+
+
+def test_a_split_line_is_packed_as_pack_packs_it():
+    """Line.pack_split (lumped/packing.py split_top) gives pack()'s numbers bit for bit for a
+    line with sections, an in-line body and a current profile."""
+    raw = tomllib.loads((ROOT / "examples" / "depressor-tow.toml").read_text())
+    raw["current"] = {"profile": [["0m", "1kn", "180deg"], ["200m", "0.4kn", "90deg"]]}
+    sc = build_system(raw)
+    sim = Simulation(sc.system, [Leg(kind="straight", duration=10.0, payout_rate=1.0)],
+                     LumpedOptions(n_segments=12), compare=False)
+    line = sim.line
+    prm = line.pack()
+    n = line.n
+    r = np.cumsum(np.ones((n + 1, 3)), axis=0)
+    big = replace(line, L0=np.concatenate([line.L0[:-1], [2.3 * line.l_nom]]))
+    new, _, _ = big.split(float(big.L0[-1]), r, r, 0.7)
+    np.testing.assert_array_equal(new.pack_split(big.pack()), new.pack())
+    np.testing.assert_array_equal(new.pack_split(prm), new.pack())
+
+
 def test_bad_winch_input_is_one_line_naming_the_field():
     for d, field in (({"duration": 10, "payout_rate": "fast"}, "payout_rate"),
                      ({"payout_rate": 1.0}, "payout_rate"),  # until converged
