@@ -217,29 +217,33 @@ def fd_jacobians(r, v, prm, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, with_v):
 
 
 @njit
-def balance(r, v, prm, target, tol, maxit):
+def balance(r, v, prm, target, tol, maxit, ws, reuse):
     """Move the free nodes 0..N-1 (r, (N+1, 3) m, in place; v stays) until rhs(r, v) equals
     target (N, 3; m/s^2): Newton with the colored-difference Jacobian d acc / d r
     (fd_jacobians) and block Thomas, until its last correction is below tol (m) in every
-    component, in at most maxit iterations.  Returns True then; else False with r as it was
-    (a singular pivot block, a non-finite correction, or maxit).  What lumped/winch.py
-    WinchRun.keep_accelerations does after nodes go in or out, in one compiled call."""
+    component, in at most maxit iterations.  ws (5, N, 3, 3): the factored Jacobian (lower,
+    diagonal, upper blocks, block_factor's sinv and cp), left there; reuse: its first
+    iteration takes the one ws holds (a balance again from near the last one).  Returns True
+    then; else False with r as it was (a singular pivot block, a non-finite correction, or
+    maxit).  What lumped/winch.py WinchRun.keep_accelerations does after nodes go in or
+    out, in one compiled call."""
     n = r.shape[0] - 1
     acc = np.empty_like(r)
     ten = np.empty(n)
-    lo = np.zeros((n, 3, 3))
-    di = np.zeros((n, 3, 3))
-    up = np.zeros((n, 3, 3))
-    sinv = np.zeros((n, 3, 3))
-    cp = np.zeros((n, 3, 3))
+    lo = ws[0]
+    di = ws[1]
+    up = ws[2]
+    sinv = ws[3]
+    cp = ws[4]
     res = np.empty((n, 3))
     dx = np.empty((n, 3))
     r0 = r.copy()
-    for _ in range(maxit):
+    for it in range(maxit):
         rhs(r, v, prm, acc, ten)
-        fd_jacobians(r, v, prm, acc, lo, di, up, lo, di, up, False)
-        if not block_factor(lo, di, up, sinv, cp):
-            break
+        if not (reuse and it == 0):
+            fd_jacobians(r, v, prm, acc, lo, di, up, lo, di, up, False)
+            if not block_factor(lo, di, up, sinv, cp):
+                break
         for i in range(n):
             for c in range(3):
                 res[i, c] = target[i, c] - acc[i, c]

@@ -490,7 +490,8 @@ class Line:
         seg = {k: np.concatenate([a, a[-1:]]) for k, a in self.seg.items()}
         line = Line(L0=L0, seg=seg, bodies=self.bodies, scalars=self.scalars, zeta=self.zeta,
                     l_nom=self.l_nom)
-        return line, np.insert(r, n, rn, axis=0), np.insert(v, n, vn, axis=0)
+        return (line, np.concatenate([r[:n], rn[None], r[n:]]),
+                np.concatenate([v[:n], vn[None], v[n:]]))
 
     def merge(self, l_top: float, r: np.ndarray, v: np.ndarray, rate: float = 0.0):
         """Remove node N-1 below a top segment of l_top (m) while the winch runs at rate
@@ -704,11 +705,13 @@ class WinchRun:
         r, v = np.ascontiguousarray(r), np.ascontiguousarray(v)
         self.repack(t, packed)
         target = np.ascontiguousarray(target)
-        if self.keep_accelerations(r, v, target) and rate > 0.0 and new:
+        ws = np.zeros((5, self.line.n, 3, 3))
+        if self.keep_accelerations(r, v, target, ws) and rate > 0.0 and new:
             # the new nodes follow the payout (their velocities change, and with them the
-            # drag: the nodes move again to the accelerations they had)
+            # drag: the nodes move again to the accelerations they had, from the last
+            # balance's Jacobian)
             self.follow_the_payout(new, d, rate, r, v)
-            self.keep_accelerations(r, v, target)
+            self.keep_accelerations(r, v, target, ws, reuse=True)
         return True, r, v, ist
 
     def follow_the_payout(self, new, d: float, rate: float, r: np.ndarray,
@@ -727,28 +730,31 @@ class WinchRun:
         stepper's error control resolves with short steps."""
         n = self.line.n
         m = P.node_slice(self.prm, P.N_M)
+        above = d - np.concatenate([[0.0], np.cumsum(self.line.L0)])  # m, node to vehicle
         dp = np.zeros(3)
         for i in new:
             c = r[n] - r[i - 1]
-            c /= np.linalg.norm(c)
             off = r[i] - r[i - 1]
-            perp = off - (off @ c) * c
-            dv = (rate / (d - float(np.sum(self.line.L0[:i])))) * perp
+            perp = off - ((off @ c) / (c @ c)) * c
+            dv = (rate / above[i]) * perp
             v[i] += dv
             dp += m[i] * dv
         v[:n] -= dp / float(np.sum(m))
 
-    def keep_accelerations(self, r: np.ndarray, v: np.ndarray, target: np.ndarray) -> bool:
+    def keep_accelerations(self, r: np.ndarray, v: np.ndarray, target: np.ndarray,
+                           ws: np.ndarray | None = None, reuse: bool = False) -> bool:
         """Move the free nodes (r, in place; the velocities v stay) so that each has the
         acceleration target (n, 3; m/s^2) under the line's prm as it now is: Newton on
         rhs(r) = target with the colored-difference Jacobian d acc / d r (lumped/implicit.py
         balance: fd_jacobians, block Thomas, in one compiled call), until the last correction
         is below BALANCE_TOL of L_nom (module docstring).  Returns False, r as it was, if that
-        fails in BALANCE_ITER."""
+        fails in BALANCE_ITER.  ws, reuse: lumped/implicit.py balance's (ws None: its own)."""
         from .implicit import balance
 
+        if ws is None:
+            ws = np.zeros((5, self.line.n, 3, 3))
         return bool(balance(r, v, self.prm, target, BALANCE_TOL * self.line.l_nom,
-                            BALANCE_ITER))
+                            BALANCE_ITER, ws, reuse))
 
     def steps(self, t_origin: float, step: int, nsteps: int, dt: float) -> int:
         """nsteps cut where the top segment would leave [lo, hi_cut] (a node goes out there
