@@ -1001,11 +1001,14 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
             slow = slow or its > 4
         if st != 0:
             ist[S_NFAIL] += 1
-            if not fresh:
+            if not fresh and not on_kink:
                 have_jac = False  # retry the step with fresh soft blocks
                 continue
+            # (from a kink the step is too long for the line's response to the jump, not
+            # the soft blocks too old: halved at once, and not capped, the error control
+            # takes it down from there)
             h = 0.5 * hs
-            if not on_kink:  # (from a kink the error control takes the step down anyway)
+            if not on_kink:
                 hcap = 0.7 * hs
             if h < hmin:
                 code = K.BLOWUP_NAN
