@@ -17,6 +17,17 @@ Simulation.run (the best of --repeat, kernels compiled beforehand), the steps ta
 implicit stepper's internal steps, with its rejected steps), the nodes at the end, and the
 payout run's CPU time over each twin's.  CPU time drifts by tens of percent on a shared
 machine: the ratios, measured back to back, are the figures.
+
+    .venv/bin/python benchmarks/bench_payout.py --breakdown   # where the implicit CPU goes
+
+--breakdown: for the implicit stepper's three cases (the best run of --repeat), the CPU
+seconds of the stepper's calls (the kernels: one call per block) by phase of the payout turn
+(the straight minute; the winch's ramp up, 60-65 s, and the 7 s after; the constant payout;
+the ramp down, 160-165 s, and the 3 s after; the settling after the winch stops, to 186 s;
+the rest) with their calls, steps, rejected steps and Newton failures, the CPU of the node
+changes (WinchRun.resize when it puts a node in or takes one out) and the rest of
+Simulation.run (the Python around the blocks: their samples, history and decisions, the
+winch's bookkeeping); the parts add up to the run's CPU.
 """
 
 from __future__ import annotations
@@ -65,10 +76,74 @@ def run(stepper: str, twin):
     return cpu, steps, (st["rejected"] if st else None), sim.r.shape[0], res.status.reason
 
 
+#: the payout turn's phases for --breakdown: (label, from, to) in s
+PHASES = (("straight", 0.0, 60.0), ("ramp up + 7 s", 60.0, 72.0),
+          ("constant payout", 72.0, 159.0), ("ramp down + 3 s", 159.0, 168.0),
+          ("settling", 168.0, 186.0), ("after", 186.0, 1e9))
+
+
+def breakdown(repeat: int) -> None:
+    """--breakdown (module docstring)."""
+    from towline.lumped import steppers
+    from towline.lumped import implicit as I
+    from towline.lumped import winch as WI
+
+    stepper = steppers.get("implicit")
+    advance, resize = stepper.advance, WI.WinchRun.resize
+    log, changes = [], []
+
+    def timed_advance(*a, **k):
+        ist = a[15]
+        s0 = ist[[I.S_STEPS, I.S_REJECT, I.S_NFAIL]].copy()
+        t0 = time.process_time()
+        out = advance(*a, **k)
+        log.append((a[2] + a[3] * a[5], time.process_time() - t0,
+                    *(ist[[I.S_STEPS, I.S_REJECT, I.S_NFAIL]] - s0)))
+        return out
+
+    def timed_resize(self, *a, **k):
+        t0 = time.process_time()
+        out = resize(self, *a, **k)
+        if out[0]:
+            changes.append(time.process_time() - t0)
+        return out
+
+    stepper.advance, WI.WinchRun.resize = timed_advance, timed_resize
+    try:
+        print("implicit stepper, CPU ms (the best run of each case): the stepper's calls by "
+              "phase [calls, steps, rejected, Newton failures], node changes, the rest")
+        for label, twin in CASES:
+            run("implicit", twin)
+            best = None
+            for _ in range(max(1, repeat)):
+                log.clear()
+                changes.clear()
+                out = run("implicit", twin)
+                if best is None or out[0] < best[0]:
+                    best = (out[0], list(log), list(changes))
+            cpu, lg, ch = best
+            kern = sum(x[1] for x in lg)
+            print(f"{label:12s} run {cpu * 1e3:6.2f} = stepper {kern * 1e3:6.2f} "
+                  f"({len(lg)} calls) + node changes {sum(ch) * 1e3:5.2f} ({len(ch)}) + rest "
+                  f"{(cpu - kern - sum(ch)) * 1e3:5.2f}")
+            for name, t0, t1 in PHASES:
+                sel = [x for x in lg if t0 <= x[0] < t1]
+                print(f"    {name:16s} {sum(x[1] for x in sel) * 1e3:6.2f}  "
+                      f"[{len(sel)}, {int(sum(x[2] for x in sel))}, "
+                      f"{int(sum(x[3] for x in sel))}, {int(sum(x[4] for x in sel))}]")
+    finally:
+        stepper.advance, WI.WinchRun.resize = advance, resize
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5, help="runs per case, the best is kept")
+    ap.add_argument("--breakdown", action="store_true",
+                    help="where the implicit stepper's CPU goes (module docstring)")
     a = ap.parse_args()
+    if a.breakdown:
+        breakdown(a.repeat)
+        return
     print("payout turn (examples/payout-turn.toml, N = 15, 300 s: straight 60 s, turn 240 s "
           "paying out 150 -> 250 m) vs the same turn at fixed length, 150 m (N = 15) and "
           "250 m (N = 25)")
