@@ -19,6 +19,7 @@ payout run's CPU time over each twin's.  CPU time drifts by tens of percent on a
 machine: the ratios, measured back to back, are the figures.
 
     .venv/bin/python benchmarks/bench_payout.py --breakdown   # where the implicit CPU goes
+    .venv/bin/python benchmarks/bench_payout.py --accuracy    # the implicit payout's error
 
 --breakdown: for the implicit stepper's three cases (the best run of --repeat), the CPU
 seconds of the stepper's calls (the kernels: one call per block) by phase of the payout turn
@@ -28,6 +29,9 @@ the rest) with their calls, steps, rejected steps and Newton failures, the CPU o
 changes (WinchRun.resize when it puts a node in or takes one out) and the rest of
 Simulation.run (the Python around the blocks: their samples, history and decisions, the
 winch's bookkeeping); the parts add up to the run's CPU.
+
+--accuracy: the implicit payout run against the same run at step_tol = 1e-9: the distance of
+the body, at the end and the largest over the samples, as a fraction of the final length.
 """
 
 from __future__ import annotations
@@ -37,6 +41,8 @@ import dataclasses
 import time
 import tomllib
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 #: the cases: (label, deployed length for the twin (m) and its segments, or None: the payout)
@@ -135,14 +141,37 @@ def breakdown(repeat: int) -> None:
         stepper.advance, WI.WinchRun.resize = advance, resize
 
 
+def accuracy() -> None:
+    """--accuracy (module docstring)."""
+    from towline.lumped.model import options_from_section
+    from towline.lumped.simulate import Simulation
+
+    system, legs, lsec = _case(None)
+    body, steps = {}, {}
+    for tol in (None, 1e-9):
+        opts = options_from_section(lsec, stepper="implicit", output_interval=1.0)
+        if tol is not None:
+            opts = dataclasses.replace(opts, step_tol=tol)
+        res = Simulation(system, legs, opts, compare=False).run()
+        body[tol], steps[tol] = res.samples.r[:, 0], res.stepper_stats["steps"]
+    d = np.linalg.norm(body[None] - body[1e-9], axis=1) / 250.0
+    print(f"implicit payout ({steps[None]} steps) against step_tol = 1e-9 ({steps[1e-9]} "
+          f"steps): body {d[-1]:.2g} of 250 m at the end, {d.max():.2g} over the samples")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5, help="runs per case, the best is kept")
     ap.add_argument("--breakdown", action="store_true",
                     help="where the implicit stepper's CPU goes (module docstring)")
+    ap.add_argument("--accuracy", action="store_true",
+                    help="the implicit payout against step_tol = 1e-9 (module docstring)")
     a = ap.parse_args()
     if a.breakdown:
         breakdown(a.repeat)
+        return
+    if a.accuracy:
+        accuracy()
         return
     print("payout turn (examples/payout-turn.toml, N = 15, 300 s: straight 60 s, turn 240 s "
           "paying out 150 -> 250 m) vs the same turn at fixed length, 150 m (N = 15) and "
