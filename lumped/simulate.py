@@ -954,10 +954,15 @@ class Simulation:
         runs = self._history(batch, steps) if ns else []
         s0 = 0
         code, stop = K.OK, ""
+        # with a winch and more than one block, the line of a block end (prm and the line:
+        # WinchRun.restore_snapshot) is needed where a decision may rebuild the winch's plan
+        # on it (an open-ended leg's end) and where the state stays, not at every end
+        lines = self.winch is not None and len(ends) > 1
+        restored = False
         for e in ends:
             self.r, self.v, self.ist, self.step, code = e.r, e.v, e.ist, e.step, e.code
-            if self.winch is not None and len(ends) > 1:  # prm and the line at this end
-                self.winch.restore_snapshot(e.winch, self.t_origin + self.step * self.dt)
+            t_e = self.t_origin + self.step * self.dt
+            restored = False
             path0, tol0 = self.path, self.stepper.tol(self.ist)
             if e.samples > s0:
                 self._add_history(batch, runs, s0, e.samples)
@@ -966,9 +971,14 @@ class Simulation:
             if code != K.OK:
                 break
             if self.grid.at_block_end():
-                stop = self._decide_block_end(self.t_origin + self.step * self.dt)
+                if lines and self.path.legs[self.cur_leg].open_ended:
+                    self.winch.restore_snapshot(e.winch, t_e)
+                    restored = True
+                stop = self._decide_block_end(t_e)
             if stop or self.path is not path0 or self.stepper.tol(self.ist) != tol0:
                 break
+        if lines and not restored:  # prm and the line at the end the state stays at
+            self.winch.restore_snapshot(e.winch, t_e)
         if not s0:
             return code, stop, None
         return code, stop, batch if s0 == ns else batch.sub(0, s0)
