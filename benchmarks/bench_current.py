@@ -50,9 +50,10 @@ def main() -> int:
             acc, ten = np.zeros_like(r), np.zeros(n)
             reps = 200_000 // n
             K.soa_rhs_loop(r, v, prm, 10, g, pa)
-            K.rhs_loop(r, v, prm, acc, ten, 10)
+            pr, arc = K.variant(prm)
+            K.rhs_loop(r, v, prm, acc, ten, 10, pr, arc)
             a = best(lambda: K.soa_rhs_loop(r, v, prm, reps, g, pa), 15) / reps / (n + 1)
-            b = best(lambda: K.rhs_loop(r, v, prm, acc, ten, reps), 15) / reps / (n + 1)
+            b = best(lambda: K.rhs_loop(r, v, prm, acc, ten, reps, pr, arc), 15) / reps / (n + 1)
             row.append((a * 1e9, b * 1e9))
         (ua, ub), (pa_, pb) = row
         print(f"  N = {n:3d}  RK4 SoA block {ua:6.2f} | {pa_:6.2f} | {pa_ / ua:4.2f}x    "

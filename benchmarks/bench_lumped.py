@@ -193,7 +193,7 @@ def bench_n(n, t_speed, quick):
             K.soa_rhs_loop(sim.r, sim.v, prm, k, None if K.simple_laws(prm) else prm)
     else:
         def loop(k):
-            K.rhs_loop(sim.r, sim.v, prm, acc, ten, k)
+            K.rhs_loop(sim.r, sim.v, prm, acc, ten, k, *K.variant(prm))
     loop(2)
     tb = math.inf
     csr = K.get_mxcsr() if K._X86 else None  # as run_block runs it: subnormals flushed

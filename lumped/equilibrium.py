@@ -53,7 +53,7 @@ from . import frames
 from . import kernel as K
 from . import packing as P
 from .implicit import acc_jacobians, arc_update, block_factor, block_solve, soft_params
-from .kernel import rhs
+from .kernel import rhs, rhs_of
 from .model import LumpedOptions, discretize
 
 
@@ -221,14 +221,15 @@ def rotating_jacobian(r, v, prm, omega, cz, u, out):
 
 
 @njit
-def arc_couplings(r, v, prm, omega, cz, u, out):
+def arc_couplings(r, v, prm, omega, cz, u, out, profile, arc):
     """The couplings of node i to nodes i +- 2 into the linearization out (rotating_jacobian's
     layout), which the arc drag point (packing I_ARC: a segment's drag on the velocities of
     nodes j-1..j+2) adds and the block-tridiagonal Jacobians leave out: d acc_{i+-2} / d q_i
     (with the rigid velocities following q_i) and d acc_{i+-2} / d u_i, by colored forward
     differences of the rhs without tension (soft_params: the axial law couples neighbours
     only), five colors (node i's loads reach i-2..i+2).  The node mass matrix M_{i+-2} does
-    not depend on q_i, so these are the acceleration's own derivatives."""
+    not depend on q_i, so these are the acceleration's own derivatives.  profile, arc:
+    kernel.variant(prm) (kernel.rhs_of)."""
     n = r.shape[0] - 1
     m3 = 3 * n
     psoft = soft_params(prm)
@@ -236,7 +237,7 @@ def arc_couplings(r, v, prm, omega, cz, u, out):
     acc0 = np.empty_like(r)
     acc = np.empty_like(r)
     ten = np.empty(n)
-    rhs(r, v, psoft, acc0, ten)
+    rhs_of(r, v, psoft, acc0, ten, profile, arc)
     l0 = prm[P.I_LREF]
     hs = np.empty(n)
     xs = np.empty(n)
@@ -257,7 +258,7 @@ def arc_couplings(r, v, prm, omega, cz, u, out):
                         tmp = v[i, k] + 1e-7 * (abs(v[i, k]) + 1.0)
                         hs[i] = tmp - v[i, k]
                         v[i, k] = tmp
-                rhs(r, v, psoft, acc, ten)
+                rhs_of(r, v, psoft, acc, ten, profile, arc)
                 for i in range(color, n, 5):
                     if mat == 0:
                         r[i, k] = xs[i]
@@ -567,7 +568,7 @@ def linearization(eq: Equilibrium) -> np.ndarray:
     czk = eq.cz if eq.omega != 0.0 else 0.0
     rotating_jacobian(r, v, eq.disc.prm, eq.omega, czk, eq.speed, a)
     if eq.disc.prm[P.I_ARC] != 0.0:  # compiled only for a line that uses it
-        arc_couplings(r, v, eq.disc.prm, eq.omega, czk, eq.speed, a)
+        arc_couplings(r, v, eq.disc.prm, eq.omega, czk, eq.speed, a, *K.variant(eq.disc.prm))
     return a
 
 

@@ -40,7 +40,7 @@ from towline.steady.forces import axial_tension
 
 from . import kernel as K
 from . import packing as P
-from .kernel import rhs
+from .kernel import rhs_of
 from .winch import KINK_GAP
 
 
@@ -172,11 +172,12 @@ def arc_update(r0, dx, lam, r):
 
 # ----------------------------------------------------------------------------- Jacobians
 @njit
-def fd_jacobians(r, v, prm, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, with_v):
+def fd_jacobians(r, v, prm, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, with_v, profile,
+                 arc):
     """Colored forward-difference Jacobians of the rhs accelerations of the free nodes
     0..N-1: A_r = d acc / d r (1/s^2) and, if with_v, A_v = d acc / d v (1/s), as blocks
     (n, 3, 3).  acc0: rhs(r, v) already evaluated.  r, v are restored on exit.
-    Cost: 9 (or 18) rhs evaluations, O(N)."""
+    Cost: 9 (or 18) rhs evaluations, O(N).  profile, arc: kernel.variant(prm)."""
     n = r.shape[0] - 1
     l0 = prm[P.I_LREF]
     acc = np.empty_like(r)
@@ -197,7 +198,7 @@ def fd_jacobians(r, v, prm, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, with_v):
                     tmp = x[i, k] + h
                     hs[i] = tmp - x[i, k]
                     x[i, k] = tmp
-                rhs(r, v, prm, acc, ten)
+                rhs_of(r, v, prm, acc, ten, profile, arc)
                 for i in range(color, n, 3):
                     x[i, k] = xs[i]
                     ih = 1.0 / hs[i]
@@ -217,7 +218,7 @@ def fd_jacobians(r, v, prm, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, with_v):
 
 
 @njit
-def balance(r, v, prm, target, tol, maxit, ws, reuse):
+def balance(r, v, prm, target, tol, maxit, ws, reuse, profile, arc):
     """Move the free nodes 0..N-1 (r, (N+1, 3) m, in place; v stays) until rhs(r, v) equals
     target (N, 3; m/s^2): Newton with the colored-difference Jacobian d acc / d r
     (fd_jacobians) and block Thomas, until its last correction is below tol (m) in every
@@ -226,7 +227,7 @@ def balance(r, v, prm, target, tol, maxit, ws, reuse):
     iteration takes the one ws holds (a balance again from near the last one).  Returns True
     then; else False with r as it was (a singular pivot block, a non-finite correction, or
     maxit).  What lumped/winch.py WinchRun.keep_accelerations does after nodes go in or
-    out, in one compiled call."""
+    out, in one compiled call.  profile, arc: kernel.variant(prm)."""
     n = r.shape[0] - 1
     acc = np.empty_like(r)
     ten = np.empty(n)
@@ -239,9 +240,9 @@ def balance(r, v, prm, target, tol, maxit, ws, reuse):
     dx = np.empty((n, 3))
     r0 = r.copy()
     for it in range(maxit):
-        rhs(r, v, prm, acc, ten)
+        rhs_of(r, v, prm, acc, ten, profile, arc)
         if not (reuse and it == 0):
-            fd_jacobians(r, v, prm, acc, lo, di, up, lo, di, up, False)
+            fd_jacobians(r, v, prm, acc, lo, di, up, lo, di, up, False, profile, arc)
             if not block_factor(lo, di, up, sinv, cp):
                 break
         for i in range(n):
@@ -383,7 +384,7 @@ def tension_blocks(r, v, prm, kr, kv):
 
 @njit
 def soft_jacobians(r, v, prm, psoft, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, with_v,
-                   rigid, omega):
+                   rigid, omega, profile, arc):
     """Block-tridiagonal Jacobians of the rhs accelerations of nodes 0..N-1 at (r, v):
     A_r = d acc / d r (1/s^2) and, if with_v, A_v = d acc / d v (1/s).
 
@@ -406,7 +407,8 @@ def soft_jacobians(r, v, prm, psoft, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, w
 
     rigid: velocities follow the positions rigidly (v_i = Omega J x (r_i - c), so d v_i / d r_i
     = Omega [J x]): A_r is then the total derivative used by the steady state and the
-    turning-frame linearization.  r, v are restored on exit."""
+    turning-frame linearization.  r, v are restored on exit.  profile, arc:
+    kernel.variant(prm) (kernel.rhs_of)."""
     n = r.shape[0] - 1
     ncol = 3 if prm[P.I_ARC] == 0.0 else 5
     l0 = prm[P.I_LREF]
@@ -421,7 +423,7 @@ def soft_jacobians(r, v, prm, psoft, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, w
     minv = np.empty((n, 3, 3))
     q0 = np.empty((n, 3))
     mass_blocks(r, prm, m0)
-    rhs(r, v, psoft, accs, ten)
+    rhs_of(r, v, psoft, accs, ten, profile, arc)
     for i in range(n):
         inv3(m0[i], minv[i])
         for a in range(3):
@@ -444,7 +446,7 @@ def soft_jacobians(r, v, prm, psoft, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, w
                         v[i, 2] -= omega * hs[i]
                     elif k == 2:
                         v[i, 0] += omega * hs[i]
-            rhs(r, v, psoft, acc, ten)
+            rhs_of(r, v, psoft, acc, ten, profile, arc)
             mass_blocks(r, prm, m1)
             for i in range(color, n, ncol):
                 r[i, k] = xs[i]
@@ -473,7 +475,7 @@ def soft_jacobians(r, v, prm, psoft, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, w
                     tmp = v[i, k] + 1e-7 * (abs(v[i, k]) + 1.0)
                     hs[i] = tmp - v[i, k]
                     v[i, k] = tmp
-                rhs(r, v, psoft, acc, ten)
+                rhs_of(r, v, psoft, acc, ten, profile, arc)
                 for i in range(color, n, ncol):
                     v[i, k] = xs[i]
                     ih = 1.0 / hs[i]
@@ -585,7 +587,8 @@ def assemble_ws(r, v, prm, s_lo_r, s_di_r, s_up_r, s_lo_v, s_di_v, s_up_v, lo_r,
 # optimized by LLVM once more (~0.9 CPU s of a first run: benchmarks/bench_compile.py)
 def acc_jacobians(r, v, prm, psoft, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, with_v,
                   rigid, omega):
-    """soft_jacobians + assemble_ws: the full A_r (and A_v) at (r, v) (see soft_jacobians)."""
+    """soft_jacobians + assemble_ws: the full A_r (and A_v) at (r, v) (see soft_jacobians;
+    its profile and arc: kernel.variant(prm))."""
     n = r.shape[0] - 1
     s_lo_r = np.zeros((n, 3, 3))
     s_di_r = np.zeros((n, 3, 3))
@@ -594,7 +597,7 @@ def acc_jacobians(r, v, prm, psoft, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, wi
     s_di_v = np.zeros((n, 3, 3))
     s_up_v = np.zeros((n, 3, 3))
     soft_jacobians(r, v, prm, psoft, acc0, s_lo_r, s_di_r, s_up_r, s_lo_v, s_di_v, s_up_v,
-                   with_v, rigid, omega)
+                   with_v, rigid, omega, *K.variant(prm))
     ws = np.empty((4, n, 3, 3))
     assemble_ws(r, v, prm, s_lo_r, s_di_r, s_up_r, s_lo_v, s_di_v, s_up_v, lo_r, di_r, up_r,
                 lo_v, di_v, up_v, with_v, rigid, omega, ws)
@@ -714,7 +717,7 @@ def _refresh(r, v, prm, sj, jm, ws, dh, lo, di, up, sinv, cp):
 
 @njit
 def _stage(r, v, rb, vb, dh, ts, prm, pieces, table, y0, acc, ten, lo, di, up, sinv, cp, g,
-           vst, scale, maxit, sj, jm, ws, rt, dten, winch):
+           vst, scale, maxit, sj, jm, ws, rt, dten, winch, profile, arc):
     """Solve the implicit stage r = rb + dh v, v = vb + dh a(ts, r, v) for v (v holds the
     predictor on entry).
 
@@ -726,7 +729,7 @@ def _stage(r, v, rb, vb, dh, ts, prm, pieces, table, y0, acc, ten, lo, di, up, s
     segments turn by more than sqrt(T / EA) (~0.01 rad for the paper's steel cable) within a
     step -- the cause of most step failures with a Jacobian frozen at the step start.
     Returns (code, iterations, emax, refreshes): code 0 converged, 1 diverging/slow,
-    2 non-finite or singular."""
+    2 non-finite or singular.  profile, arc: as run_block's."""
     n = r.shape[0] - 1
     prev = math.inf
     ratio = 0.0
@@ -748,7 +751,7 @@ def _stage(r, v, rb, vb, dh, ts, prm, pieces, table, y0, acc, ten, lo, di, up, s
             if not _refresh(r, v, prm, sj, jm, ws, dh, lo, di, up, sinv, cp):
                 return 2, it, emax, nref
             nref += 1
-        emax = rhs(r, v, prm, acc, ten)
+        emax = rhs_of(r, v, prm, acc, ten, profile, arc)
         for i in range(n):
             for c in range(3):
                 g[i, c] = -(v[i, c] - vb[i, c] - dh * acc[i, c])
@@ -820,7 +823,7 @@ def _hermite(theta, h, x0, d0, x1, d1, i, c):
 
 @njit(nogil=True)  # the GIL is released: a sink's writer thread runs meanwhile
 def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
-              out_r, out_v, out_ten, out_step, ist, winch=None):
+              out_r, out_v, out_ten, out_step, ist, winch, profile, arc):
     """TR-BDF2 with error control: advance (r, v) in place from t = t_origin + step0 dt to
     t_origin + (step0 + nsteps) dt (SI), with the same arguments and results as
     kernel.run_block (samples at the global steps that are multiples of k_out, by cubic
@@ -847,7 +850,9 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
     (NEWTON_TOL of tol * length) AND the axial one in tension (TEN_TOL of the largest
     tension).  Returns (code, dt-steps done, samples written) as kernel.run_block.
     winch: as kernel.run_block (None: a line of fixed length, no winch code compiled in; else
-    prm is updated in place at every stage time and ends at t_end's winch state)."""
+    prm is updated in place at every stage time and ends at t_end's winch state).  profile,
+    arc: kernel.variant(prm) (kernel.rhs_of: None compiles the current profile's lookup or
+    the arc drag point out, as RK4 does)."""
     n = r.shape[0]
     nseg = n - 1
     psoft = soft_params(prm)
@@ -896,7 +901,7 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
     t_end = t_origin + (step0 + nsteps) * dt
     next_step = (step0 // k_out + 1) * k_out  # next global step with a sample
     _vehicle_w(pieces, table, y0, t, r, v, vst, prm, winch)
-    emax = rhs(r, v, prm, acc0, ten)
+    emax = rhs_of(r, v, prm, acc0, ten, profile, arc)
     carry = ist.shape[0] >= N_IST + 3 * n
     if carry and ist[S_HAVE_ACC] == 1.0:
         for i in range(nseg):
@@ -950,7 +955,7 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
         if not have_jac:
             K.winch_prm(psoft, winch, t)  # the winch's top segment now (EA, c_int stay 0)
             soft_jacobians(r, v, prm, psoft, acc0, s_lo_r, s_di_r, s_up_r, s_lo_v, s_di_v,
-                           s_up_v, True, False, 0.0)
+                           s_up_v, True, False, 0.0, profile, arc)
             ist[S_NJAC] += 1
             ist[S_NRHS] += 1 + 6 * (3 if prm[P.I_ARC] == 0.0 else 5)  # soft_jacobians
             have_jac = True
@@ -980,7 +985,7 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
         _project_predictor(r, rb, v2, dh, r2, rt, K.top_ratio(winch, t, t2))
         st, its, em2, nref = _stage(r2, v2, rb, vb, dh, t2, prm, pieces, table, y0, acc2,
                                     ten, lo, di, up, sinv, cp, g, vst, scale, MAXIT, sj, jm,
-                                    ws, rt, dten, winch)
+                                    ws, rt, dten, winch, profile, arc)
         ist[S_NRHS] += its
         ist[S_NREF] += nref
         slow = its > 4
@@ -995,7 +1000,7 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
             _project_predictor(r, rb, v3, dh, r3, rt, K.top_ratio(winch, t, t + hs))
             st, its, em3, nref = _stage(r3, v3, rb, vb, dh, t + hs, prm, pieces, table, y0,
                                         acc3, ten, lo, di, up, sinv, cp, g, vst, scale, MAXIT,
-                                        sj, jm, ws, rt, dten, winch)
+                                        sj, jm, ws, rt, dten, winch, profile, arc)
             ist[S_NRHS] += its
             ist[S_NREF] += nref
             slow = slow or its > 4
@@ -1065,7 +1070,7 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
         # ---- accepted.  Tensions at the step end from the rhs at the new state
         t_new = t + hs
         _vehicle_w(pieces, table, y0, t_new, r3, v3, vst, prm, winch)
-        rhs(r3, v3, prm, accs, ten1)
+        rhs_of(r3, v3, prm, accs, ten1, profile, arc)
         ist[S_NRHS] += 1
         # samples inside (t, t + hs]: positions and velocities by cubic Hermite
         # interpolation; tensions linearly between the step ends (interpolated positions

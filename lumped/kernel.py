@@ -356,8 +356,21 @@ def _rhs(r, v, prm, acc, tension, general, profile=None, arc=None):
     return eps_max
 
 
-@njit(inline="always", python=True)  # a one-line wrapper: no dispatcher of its own; Python
-def rhs(r, v, prm, acc, tension):
+def like(flag, p):
+    """None for flag None, else p: in compiled code a choice made at compile time (the
+    ``profile`` and ``arc`` arguments of rhs_of: flag None compiles the branch away)."""
+    return None if flag is None else p
+
+
+@overload(like)
+def _like_typed(flag, p):
+    if isinstance(flag, (types.NoneType, types.Omitted)):
+        return lambda flag, p: None
+    return lambda flag, p: p
+
+
+@njit(inline="always", python=True)  # a one-line wrapper: no dispatcher of its own
+def rhs_of(r, v, prm, acc, tension, profile, arc):
     """Accelerations of the free nodes 0..N-1 (m/s^2) into acc (n, 3); segment tensions (N)
     into tension (N,).  r, v: (N+1, 3) node positions (m) and velocities (m/s), node N on the
     vehicle.  Returns the largest segment strain (-).
@@ -365,12 +378,24 @@ def rhs(r, v, prm, acc, tension):
     The general laws for every line (the implicit stepper and the steady state call this from
     compiled code, where a choice on prm's value would compile both specializations; their
     cost is in the Jacobians and the linear algebra, not here).  RK4 chooses the
-    constant-coefficient specialization in Python (law_arg); tensions() uses this one (the
-    tensions do not depend on the laws).  The current: prm's
-    profile if it has one (a run-time test on I_NCUR; uniform: the header's, as before).  The
-    drag point likewise (a run-time test on I_ARC: the chord midpoint's numbers are today's
-    bit for bit; RK4 compiles the chord or the arc in, arc_arg)."""
-    return _rhs(r, v, prm, acc, tension, prm, prm, prm)
+    constant-coefficient specialization in Python (law_arg).  profile, arc: the choices
+    profile_arg(prm) and arc_arg(prm) made once in Python and passed down (None or any
+    array: only their types matter), so that a line with a uniform current and the chord
+    drag point compiles neither the profile's lookup nor the arc's stencil (like RK4's).  With
+    an array the current is prm's profile if it has one (a run-time test on I_NCUR;
+    uniform: the header's) and the drag point prm's I_ARC (a run-time test): with None the
+    same numbers, bit for bit."""
+    return _rhs(r, v, prm, acc, tension, prm, like(profile, prm), like(arc, prm))
+
+
+def variant(prm) -> tuple:
+    """(profile, arc) of rhs_of and the implicit kernels for prm: profile_arg, arc_arg."""
+    return profile_arg(prm), arc_arg(prm)
+
+
+def rhs(r, v, prm, acc, tension):
+    """rhs_of with the profile and arc chosen from prm (variant): for Python callers."""
+    return _rhs(r, v, prm, acc, tension, prm, profile_arg(prm), arc_arg(prm))
 
 
 # ----------------------------------------------------------------------------- SoA path
@@ -1265,20 +1290,22 @@ def _run_block_general(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, ta
 
 def tensions(r, v, prm, out):
     """Segment tensions (N) of a state into out (N,); returns the largest strain.  Through
-    the general-law specialization of _rhs that rhs (the steady state, the stability line,
-    the implicit stepper) compiles anyway: the tensions and the strain do not depend on the
-    drag laws or the current (_seg_geom, _top_tension), so they are the same numbers as the
-    constant-coefficient specialization gives, without compiling it a second time."""
+    the specialization of _rhs that rhs_of (the steady state, the stability line, the
+    implicit stepper) compiles for this line anyway (the general laws, prm's variant): the
+    tensions and the strain do not depend on the drag laws or the current (_seg_geom,
+    _top_tension), so they are the same numbers as the constant-coefficient specialization
+    gives, without compiling it a second time."""
     acc = np.empty_like(r)
-    return _rhs(r, v, prm, acc, out, prm, prm, prm)
+    return _rhs(r, v, prm, acc, out, prm, profile_arg(prm), arc_arg(prm))
 
 
 @njit
-def rhs_loop(r, v, prm, acc, ten, reps):
-    """reps evaluations of the right-hand side (for the benchmark's ns per node per RHS)."""
+def rhs_loop(r, v, prm, acc, ten, reps, profile, arc):
+    """reps evaluations of the right-hand side (for the benchmark's ns per node per RHS;
+    profile, arc: variant(prm))."""
     s = 0.0
     for _ in range(reps):
-        s += rhs(r, v, prm, acc, ten)
+        s += rhs_of(r, v, prm, acc, ten, profile, arc)
     return s
 
 

@@ -750,11 +750,12 @@ class WinchRun:
         is below BALANCE_TOL of L_nom (module docstring).  Returns False, r as it was, if that
         fails in BALANCE_ITER.  ws, reuse: lumped/implicit.py balance's (ws None: its own)."""
         from .implicit import balance
+        from .kernel import variant
 
         if ws is None:
             ws = np.zeros((5, self.line.n, 3, 3))
         return bool(balance(r, v, self.prm, target, BALANCE_TOL * self.line.l_nom,
-                            BALANCE_ITER, ws, reuse))
+                            BALANCE_ITER, ws, reuse, *variant(self.prm)))
 
     def steps(self, t_origin: float, step: int, nsteps: int, dt: float) -> int:
         """nsteps cut where the top segment would leave [lo, hi_cut] (a node goes out there

@@ -37,7 +37,7 @@ def test_matches_rk4_sample_stream(entry):
     s, sim = entry
     T = 150.0
     ist = I.new_state(s.cable.length, tol=1e-5)
-    ri, oi, r1, _ = _run(I.run_block, sim, T, ist)
+    ri, oi, r1, _ = _run(I.run_block, sim, T, ist, None, *K.variant(sim.disc.prm))
     rk, ok, r2, _ = _run(K.run_block, sim, T)
     assert ri[0] == rk[0] == K.OK and ri[1] == rk[1] and ri[2] == rk[2]
     ns = rk[2]
@@ -70,7 +70,7 @@ def test_robust_at_user_tolerances(entry, entry600, tol):
     s, sim = entry
     rk, ok, _, _ = entry600
     ist = I.new_state(s.cable.length, tol=tol, n_nodes=sim.n)
-    ri, oi, _, _ = _run(I.run_block, sim, 600.0, ist)
+    ri, oi, _, _ = _run(I.run_block, sim, 600.0, ist, None, *K.variant(sim.disc.prm))
     assert ri[0] == K.OK and ri[1] == rk[1] and ri[2] == rk[2]
     ns = rk[2]
     L = s.cable.length

@@ -61,12 +61,15 @@ def _groups():
     six = t.UniTuple(a3, 6)
     # what the equilibrium (towline steady's stability line; towline simulate's initial
     # state) and the implicit stepper share: the right-hand side, the Jacobians, the block
-    # solves (lumped/kernel.py, lumped/implicit.py)
+    # solves (lumped/kernel.py, lumped/implicit.py), in the variant of a uniform current and
+    # the chord drag point (kernel.variant: None, None; a line with a current profile or the
+    # arc drag point compiles its own variant in the command)
     shared = [
-        (ke, "_rhs", (a2, a2, a1, a2, a1, a1, a1, a1)),
+        (ke, "_rhs", (a2, a2, a1, a2, a1, a1, t.none, t.none)),
         (im, "mass_blocks", (a2, a1, a3)),
         (im, "inv3", (a2, a2)),
-        (im, "soft_jacobians", (a2, a2, a1, a1, a2) + (a3,) * 6 + (b1, b1, f8)),
+        (im, "soft_jacobians",
+         (a2, a2, a1, a1, a2) + (a3,) * 6 + (b1, b1, f8, t.none, t.none)),
         (im, "tension_blocks", (a2, a2, a1, a3, a3)),
         (im, "assemble_ws", (a2, a2, a1) + (a3,) * 12 + (b1, b1, f8, a4)),
         (im, "block_factor", (a3,) * 5),
@@ -87,12 +90,12 @@ def _groups():
             (im, "_project_predictor", (a2, a2, a2, f8, a2, a2, f8)),
             (im, "_newton_matrix", (a3,) * 6 + (f8,) + (a3,) * 5),
             (im, "_stage", (a2, a2, a2, a2, f8, f8, a1, a2, a2, f8, a2, a1) + (a3,) * 5
-             + (a2, a1, f8, i8, six, six, a4, a2, f8, t.none)),
+             + (a2, a1, f8, i8, six, six, a4, a2, f8, t.none, t.none, t.none)),
             (im, "block_matvec", (a3, a3, a3, a2, a2)),
             (im, "_vehicle", (a2, a2, f8, f8, a2, a2, a1)),
             (im, "run_block",
              (a2, a2, f8, i8, i8, f8, i8, a1, a2, a2, f8, a3, a3, a2, a(i8, 1), a1,
-              t.none)),  # no winch
+              t.none, t.none, t.none)),  # no winch, a uniform current, the chord drag point
         ],
         # the MCAP encoders and the .rrd cable colours (logs/_encode.py, logs/rerun_sink.py)
         "logs": [

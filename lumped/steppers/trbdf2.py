@@ -56,7 +56,7 @@ class TRBDF2:
     def advance(self, r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
                 out_r, out_v, out_ten, out_step, state, winch=None):
         return I.run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
-                           out_r, out_v, out_ten, out_step, state, winch)
+                           out_r, out_v, out_ten, out_step, state, winch, *K.variant(prm))
 
     def stats(self, state, state0):
         keys = (I.S_STEPS, I.S_REJECT, I.S_NFAIL, I.S_NJAC, I.S_NRHS)
