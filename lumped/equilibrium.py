@@ -8,7 +8,7 @@ nonlinear system, in the 3N free node positions (node N is the vehicle, fixed),
 
     g_i(r) = acc_i(r, v(r)) + Omega^2 (r_i - c)_h = 0,          i = 0..N-1,
 
-with ``acc`` the very right-hand side the time stepper integrates (lumped/kernel.py ``rhs``:
+with ``acc`` the very right-hand side the time stepper integrates (lumped/kernel.py ``rhs_of``:
 tension, drag, side force, Morison added mass, weight, body loads).  Straight tow: Omega = 0,
 every node moves with the vehicle's velocity and g = acc.  Internal damping vanishes in rigid
 motion (segment lengths constant), so it does not enter.  Coordinates: the vehicle frame at

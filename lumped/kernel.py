@@ -40,10 +40,12 @@ array, and the laws of steady/forces.py are called per segment.  ``profile`` lik
 for a uniform current (the header's I_CURX..Z, compiled in as today), else prm, and the
 current is looked up per segment and per point body (``_flow``).  ``arc`` likewise: ``None``
 for the chord midpoint (today's code), else prm (``_drag_point``: the stencil when prm's
-I_ARC says so).  Two loops drive these
-pieces over two storage layouts: ``rhs`` on (N+1, 3) arrays (the implicit stepper, the steady
-state, tensions, and RK4 beyond MAX_SOA_SEGMENTS) and run_block's structure-of-arrays block,
-whose passes LLVM vectorizes (see the section comment there).
+I_ARC says so); the callers choose both in Python (``variant``) and pass them down, so that a
+line compiles only the variant it uses.  Two loops drive these
+pieces over two storage layouts: ``_rhs`` on (N+1, 3) arrays (through ``rhs_of``: the
+implicit stepper, the steady state, tensions; and RK4 beyond MAX_SOA_SEGMENTS) and
+run_block's structure-of-arrays block, whose passes LLVM vectorizes (see the section comment
+there).
 """
 
 from __future__ import annotations
