@@ -96,6 +96,9 @@ def _groups():
             (im, "run_block",
              (a2, a2, f8, i8, i8, f8, i8, a1, a2, a2, f8, a3, a3, a2, a(i8, 1), a1,
               t.none, t.none, t.none)),  # no winch, a uniform current, the chord drag point
+            # the vehicle's path at the samples (lumped/simulate.py _make_block: after the
+            # first block, when the command would compile it last)
+            ("towline.lumped.path", "path_eval", (a2, a2, f8, a1, a2, a1, a(i8, 1))),
         ],
         # the MCAP encoders and the .rrd cable colours (logs/_encode.py, logs/rerun_sink.py)
         "logs": [
