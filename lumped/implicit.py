@@ -170,65 +170,32 @@ def arc_update(r0, dx, lam, r):
         r[j, 2] = r[j + 1, 2] - f * cz
 
 
-# ----------------------------------------------------------------------------- Jacobians
-@njit
-def fd_jacobians(r, v, prm, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, with_v, profile,
-                 arc):
-    """Colored forward-difference Jacobians of the rhs accelerations of the free nodes
-    0..N-1: A_r = d acc / d r (1/s^2) and, if with_v, A_v = d acc / d v (1/s), as blocks
-    (n, 3, 3).  acc0: rhs(r, v) already evaluated.  r, v are restored on exit.
-    Cost: 9 (or 18) rhs evaluations, O(N).  profile, arc: kernel.variant(prm)."""
-    n = r.shape[0] - 1
-    l0 = prm[P.I_LREF]
-    acc = np.empty_like(r)
-    ten = np.empty(n)
-    hs = np.empty(n)
-    xs = np.empty(n)
-    nmat = 2 if with_v else 1
-    for mat in range(nmat):
-        x = r if mat == 0 else v
-        for color in range(3):
-            for k in range(3):
-                for i in range(color, n, 3):
-                    if mat == 0:
-                        h = 1e-7 * (abs(x[i, k]) + l0)
-                    else:
-                        h = 1e-7 * (abs(x[i, k]) + 1.0)
-                    xs[i] = x[i, k]
-                    tmp = x[i, k] + h
-                    hs[i] = tmp - x[i, k]
-                    x[i, k] = tmp
-                rhs_of(r, v, prm, acc, ten, profile, arc)
-                for i in range(color, n, 3):
-                    x[i, k] = xs[i]
-                    ih = 1.0 / hs[i]
-                    for a in range(3):
-                        if mat == 0:
-                            di_r[i, a, k] = (acc[i, a] - acc0[i, a]) * ih
-                            if i > 0:
-                                up_r[i - 1, a, k] = (acc[i - 1, a] - acc0[i - 1, a]) * ih
-                            if i < n - 1:
-                                lo_r[i + 1, a, k] = (acc[i + 1, a] - acc0[i + 1, a]) * ih
-                        else:
-                            di_v[i, a, k] = (acc[i, a] - acc0[i, a]) * ih
-                            if i > 0:
-                                up_v[i - 1, a, k] = (acc[i - 1, a] - acc0[i - 1, a]) * ih
-                            if i < n - 1:
-                                lo_v[i + 1, a, k] = (acc[i + 1, a] - acc0[i + 1, a]) * ih
+# ----------------------------------------------------------------------------- balance
+#: balance's workspace: (N_BWS, N, 3, 3) blocks (its docstring)
+N_BWS = 12
 
 
 @njit
 def balance(r, v, prm, target, tol, maxit, ws, reuse, profile, arc):
     """Move the free nodes 0..N-1 (r, (N+1, 3) m, in place; v stays) until rhs(r, v) equals
-    target (N, 3; m/s^2): Newton with the colored-difference Jacobian d acc / d r
-    (fd_jacobians) and block Thomas, until its last correction is below tol (m) in every
-    component, in at most maxit iterations.  ws (5, N, 3, 3): the factored Jacobian (lower,
-    diagonal, upper blocks, block_factor's sinv and cp), left there; reuse: its first
-    iteration takes the one ws holds (a balance again from near the last one).  Returns True
-    then; else False with r as it was (a singular pivot block, a non-finite correction, or
-    maxit).  What lumped/winch.py WinchRun.keep_accelerations does after nodes go in or
-    out, in one compiled call.  profile, arc: kernel.variant(prm)."""
+    target (N, 3; m/s^2): Newton on d acc / d r = M^-1 (soft force blocks + the analytic
+    tension blocks), the soft blocks (drag, weight, the added mass's change: colored
+    differences, soft_jacobians) at the first iterate and the tension blocks and M at every
+    iterate (assemble_ws: the stepper's Newton matrix, without A_v), block Thomas, until the
+    last correction is below tol (m) in every component, in at most maxit iterations.  Why
+    not plain colored differences of the full rhs at every iterate: their error ~1e-7 of
+    EA / L0 (soft_jacobians) slowed Newton to 4-5 iterations of 9 rhs each, ~0.1 ms per
+    balance on examples/payout-turn.toml; the stiff part, the one that moves between iterates,
+    is exact here and the soft part changes little over the few cm the nodes move.  ws
+    (N_BWS, N, 3, 3): the Jacobian's lower, diagonal and upper blocks (0-2), block_factor's
+    sinv and cp (3, 4), the soft blocks (5-7), assemble_ws's workspace (8-11); reuse: the soft
+    blocks ws holds are taken (a balance again from near the last one).  Returns True then;
+    else False with r as it was (a singular pivot block, a non-finite correction, or maxit).
+    What lumped/winch.py WinchRun.keep_accelerations does after nodes go in or out, in one
+    compiled call.  profile, arc: kernel.variant(prm)."""
     n = r.shape[0] - 1
+    if ws.shape[0] < N_BWS or ws.shape[1] < n:
+        raise ValueError("balance: ws must be (N_BWS, N, 3, 3)")
     acc = np.empty_like(r)
     ten = np.empty(n)
     lo = ws[0]
@@ -236,15 +203,23 @@ def balance(r, v, prm, target, tol, maxit, ws, reuse, profile, arc):
     up = ws[2]
     sinv = ws[3]
     cp = ws[4]
+    s_lo = ws[5]
+    s_di = ws[6]
+    s_up = ws[7]
+    aws = ws[8:12]
     res = np.empty((n, 3))
     dx = np.empty((n, 3))
     r0 = r.copy()
     for it in range(maxit):
         rhs_of(r, v, prm, acc, ten, profile, arc)
-        if not (reuse and it == 0):
-            fd_jacobians(r, v, prm, acc, lo, di, up, lo, di, up, False, profile, arc)
-            if not block_factor(lo, di, up, sinv, cp):
-                break
+        if it == 0 and not reuse:
+            # (A_v not wanted: its blocks' arguments are the soft A_r's, untouched)
+            soft_jacobians(r, v, prm, soft_params(prm), acc, s_lo, s_di, s_up, s_lo, s_di,
+                           s_up, False, False, 0.0, profile, arc)
+        assemble_ws(r, v, prm, s_lo, s_di, s_up, s_lo, s_di, s_up, lo, di, up, lo, di, up,
+                    False, False, 0.0, aws)
+        if not block_factor(lo, di, up, sinv, cp):
+            break
         for i in range(n):
             for c in range(3):
                 res[i, c] = target[i, c] - acc[i, c]

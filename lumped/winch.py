@@ -53,7 +53,8 @@ drum's cable velocity before and after) is unchanged.
 Then (:meth:`WinchRun.keep_accelerations`) the free nodes are moved, their velocities kept,
 until each has the acceleration it had before the change (a new node: its lower
 neighbour's), under the forces of the line as it now is: Newton on the right-hand side with
-its colored-difference Jacobian, to BALANCE_TOL of L_nom.  On the chord a new node is off the
+its Jacobian (the tension's analytic, the rest by colored differences), to BALANCE_TOL of
+L_nom.  On the chord a new node is off the
 balance of the loads it now carries (its halves of the two segments' weight and drag, which
 the old top segment lumped on its ends; the strain is measured on the chord, so the refined
 line's balance also sits a little further up the whole line): it rang at its segments'
@@ -673,6 +674,7 @@ class WinchRun:
         d, rate = _deployed_rate(self.wch, float(t))
         if self._change(d, packed=True) == 0:  # (between blocks: mostly so)
             return False, r, v, ist
+        from .implicit import N_BWS
         from .kernel import rhs
 
         acc = np.empty_like(r)
@@ -705,11 +707,11 @@ class WinchRun:
         r, v = np.ascontiguousarray(r), np.ascontiguousarray(v)
         self.repack(t, packed)
         target = np.ascontiguousarray(target)
-        ws = np.zeros((5, self.line.n, 3, 3))
+        ws = np.zeros((N_BWS, self.line.n, 3, 3))
         if self.keep_accelerations(r, v, target, ws) and rate > 0.0 and new:
             # the new nodes follow the payout (their velocities change, and with them the
-            # drag: the nodes move again to the accelerations they had, from the last
-            # balance's Jacobian)
+            # drag: the nodes move again to the accelerations they had, with the last
+            # balance's soft Jacobian blocks)
             self.follow_the_payout(new, d, rate, r, v)
             self.keep_accelerations(r, v, target, ws, reuse=True)
         return True, r, v, ist
@@ -745,15 +747,16 @@ class WinchRun:
                            ws: np.ndarray | None = None, reuse: bool = False) -> bool:
         """Move the free nodes (r, in place; the velocities v stay) so that each has the
         acceleration target (n, 3; m/s^2) under the line's prm as it now is: Newton on
-        rhs(r) = target with the colored-difference Jacobian d acc / d r (lumped/implicit.py
-        balance: fd_jacobians, block Thomas, in one compiled call), until the last correction
-        is below BALANCE_TOL of L_nom (module docstring).  Returns False, r as it was, if that
-        fails in BALANCE_ITER.  ws, reuse: lumped/implicit.py balance's (ws None: its own)."""
-        from .implicit import balance
+        rhs(r) = target with the Jacobian d acc / d r (lumped/implicit.py balance: the
+        analytic tension blocks at every iterate, the soft ones by colored differences, block
+        Thomas, in one compiled call), until the last correction is below BALANCE_TOL of
+        L_nom (module docstring).  Returns False, r as it was, if that fails in BALANCE_ITER.
+        ws, reuse: lumped/implicit.py balance's (ws None: its own)."""
+        from .implicit import N_BWS, balance
         from .kernel import variant
 
         if ws is None:
-            ws = np.zeros((5, self.line.n, 3, 3))
+            ws = np.zeros((N_BWS, self.line.n, 3, 3))
         return bool(balance(r, v, self.prm, target, BALANCE_TOL * self.line.l_nom,
                             BALANCE_ITER, ws, reuse, *variant(self.prm)))
 
