@@ -38,7 +38,9 @@ import numpy as np
 
 from towline.errors import InputError, OutputError
 
-CHECKPOINT_VERSION = 1  # version 1 files without 'ist' are RK4 runs
+# files without 'ist' are RK4 runs; version 2: the implicit stepper's ist has the slot S_HKINK
+# (lumped/implicit.py), which shifts its last derivative: a version 1 ist would be misread
+CHECKPOINT_VERSION = 2
 
 INT_SCALARS = ("step", "k_out", "block_steps", "cur_leg")
 FLOAT_SCALARS = ("t_origin", "dt")

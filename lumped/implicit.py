@@ -591,9 +591,10 @@ MAXIT = 12
 TEN_TOL = 1e-5  # Newton stops when its last axial correction is below this of max tension
 
 # internal state vector `ist` carried between blocks (float64)
+# (S_HKINK: the first step (s) from the winch schedule's next kink, run_block; inf: none yet)
 (S_H, S_TOL, S_LEN, S_STEPS, S_REJECT, S_NFAIL, S_NJAC, S_NRHS, S_HMIN, S_HMAX,
- S_NREF, S_HCAP, S_HAVE_ACC) = range(13)
-N_IST = 13  # then, with new_state(n_nodes=...): the stage derivative acc (n_nodes, 3)
+ S_NREF, S_HCAP, S_HAVE_ACC, S_HKINK) = range(14)
+N_IST = 14  # then, with new_state(n_nodes=...): the stage derivative acc (n_nodes, 3)
 
 
 def new_state(length: float, tol: float = 1e-5, h0: float = 0.05, hmax: float = math.inf,
@@ -610,6 +611,7 @@ def new_state(length: float, tol: float = 1e-5, h0: float = 0.05, hmax: float = 
     ist[S_HMIN] = hmin
     ist[S_HMAX] = hmax
     ist[S_HCAP] = math.inf
+    ist[S_HKINK] = math.inf
     return ist
 
 
@@ -905,11 +907,25 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
     t_rej = math.nan  # the last rejected step: its start (s), size (s) and error
     h_rej = 0.0
     e_rej = 0.0
+    # the step from a kink was led by the error control (rejected or failed there) or by
+    # S_HKINK: its accepted size sets S_HKINK (not a kink's first step limited otherwise: the
+    # run's first step h0 at its start, a block end)
+    kink_led = False
     while t < t_end - 1e-12 * max(1.0, abs(t_end)):
         if h > hmax:
             h = hmax
         if h > hcap:
             h = hcap
+        # the step starts on a kink of the winch's schedule (its rate or acceleration jumps
+        # at t): the line's response to the jump (an axial ringing) needs short steps that no
+        # step before the kink announced
+        on_kink = K.winch_kink(winch, t - 2.0 * KINK_GAP) <= t + KINK_GAP
+        if on_kink and h >= ist[S_HKINK]:
+            # at most what the last kink's first accepted step showed (S_HKINK, set below;
+            # the steps before a kink, long on a smooth schedule, are no guide: from one they
+            # failed Newton and were rejected 2-4 times before the error control took over)
+            h = ist[S_HKINK]
+            kink_led = True
         last = False
         hs = h
         if t + hs >= t_end - 1e-9 * hs:
@@ -919,10 +935,6 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
         # kink instead of stepping across it (the jump spoils the error estimate: rejections)
         kink = False
         tk = K.winch_kink(winch, t)
-        # the step starts on a kink of the winch's schedule (its rate or acceleration jumps
-        # at t): the line's response to the jump (an axial ringing) needs short steps that no
-        # step before the kink announced
-        on_kink = K.winch_kink(winch, t - 2.0 * KINK_GAP) <= t + KINK_GAP
         if tk < t + hs and not (last and tk > t_end - 1e-9 * hs):
             hs = tk - t
             kink = True
@@ -981,6 +993,7 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
             slow = slow or its > 4
         if st != 0:
             ist[S_NFAIL] += 1
+            kink_led = kink_led or on_kink
             if not fresh and not on_kink:
                 have_jac = False  # retry the step with fresh soft blocks
                 continue
@@ -1018,6 +1031,7 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
         fac = min(4.0, max(0.2, fac))
         if err > 1.0:
             ist[S_REJECT] += 1
+            kink_led = kink_led or on_kink
             if t == t_rej and hs < h_rej and err < e_rej:
                 # rejected again: the error fell as h^q with q from the two tries, not as the
                 # h^3 the controller assumes (after a jump in the forcing's derivatives, the
@@ -1043,6 +1057,11 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
             code = K.BLOWUP_STRETCH
             break
         # ---- accepted.  Tensions at the step end from the rhs at the new state
+        if on_kink and kink_led and not (last or kink):
+            # the next kink's first step: this one, scaled as the error falls from a kink
+            # (as h: the order the rejections there show), to 0.8 of the tolerance
+            ist[S_HKINK] = hs * min(2.0, max(0.2, 0.8 / err)) if err > 0.0 else 2.0 * hs
+        kink_led = False
         t_new = t + hs
         _vehicle_w(pieces, table, y0, t_new, r3, v3, vst, prm, winch)
         rhs_of(r3, v3, prm, accs, ten1, profile, arc)

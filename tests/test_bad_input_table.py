@@ -86,7 +86,7 @@ CHECKPOINT_CASES = [
     ("crc", "corrupt (CRC check failed)"),
     ("missing", "lacks the array(s) r"),
     ("shape", "array 'r' has shape (3, 3)"),
-    ("version", "checkpoint version 99; this towline reads version 1"),
+    ("version", "checkpoint version 99; this towline reads version 2"),
     ("badjson", "'info' record is not valid JSON"),
     ("folder", "not a folder"),
     ("nonexistent", "an existing checkpoint file"),
