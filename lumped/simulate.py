@@ -124,13 +124,15 @@ class _Buffers:
         if self.nodes is None or ns == 0:
             return
         nodes = self.nodes[:ns]
-        for n in np.unique(nodes):
-            n = int(n)
-            rows = np.flatnonzero(nodes == n)
-            self.r[rows, n:] = self.r[rows, n - 1:n]
-            self.v[rows, n:] = self.v[rows, n - 1:n]
-            self.ten[rows, n - 1:] = 0.0
-            self.top[rows] = top_tension_at_vehicle(self.ten[rows, :n - 1])
+        # runs of rows of one node count (a block's rows are consecutive): slices, not the
+        # rows of each count gathered and scattered (~0.2 ms a batch of a payout turn)
+        cuts = [0, *(np.flatnonzero(nodes[1:] != nodes[:-1]) + 1).tolist(), ns]
+        for a, b in zip(cuts[:-1], cuts[1:]):
+            n = int(nodes[a])
+            self.r[a:b, n:] = self.r[a:b, n - 1:n]
+            self.v[a:b, n:] = self.v[a:b, n - 1:n]
+            self.ten[a:b, n - 1:] = 0.0
+            self.top[a:b] = top_tension_at_vehicle(self.ten[a:b, :n - 1])
 
 
 def _version() -> str:
