@@ -292,9 +292,12 @@ def split_top(prm, L0, c_int, m, w, m_a, bodies) -> np.ndarray:
     """What pack() gives for the line of prm (n segments) with its top segment split in two
     of the same section (lumped/winch.py Line.split): L0, c_int, m, w, m_a the new line's
     (n + 1,) arrays as pack takes them (m, s, kg/m, N/m, kg/m), bodies its point bodies.
-    The fields that do not follow the length are prm's (the new top's the old top's), the
-    rest are pack's arithmetic on the new arrays: the same numbers, without pack's loops over
-    the segments (the winch splits the top at every node it puts in)."""
+    The fields that do not follow the length are prm's (the new top's the old top's), and so
+    are the length fields of the segments below the old top and the node fields of the nodes
+    below node n-1 (their lengths did not change: pack's numbers); the two top segments' and
+    nodes n-1 and n's are pack's arithmetic on the new arrays, in pack's order: the same
+    numbers, without pack's work over the whole line (the winch splits the top at every node
+    it puts in)."""
     n = int(prm[I_NSEG])
     n2 = n + 1
     L0 = np.asarray(L0, dtype=float)
@@ -307,10 +310,32 @@ def split_top(prm, L0, c_int, m, w, m_a, bodies) -> np.ndarray:
     new = out[N_HDR:N_HDR + N_SEG_FIELDS * n2].reshape(N_SEG_FIELDS, n2)
     new[:, :n] = old
     new[:, n] = old[:, n - 1]
-    for f, a in _length_fields(L0, c_int, w, m_a).items():
-        new[f] = a
-    out[body(n2, 0):] = prm[body(n, 0):]  # the point bodies and the current's table
-    _put_node_fields(out, n2, _node_masses(m, L0, bodies))
+    k = n - 1  # the old top, now L_nom, and the new top above it
+    for f, a in _length_fields(L0[k:], c_int[k:], w[k:], m_a[k:]).items():
+        new[f, k:] = a
+    # (offsets as node() and body() give them: a Python call each costs more than this)
+    o1 = N_HDR + N_SEG_FIELDS * n  # node(n, 0)
+    o2 = N_HDR + N_SEG_FIELDS * n2  # node(n2, 0)
+    out[o2 + N_NODE_FIELDS * n2:] = prm[o1 + N_NODE_FIELDS * n:]  # body(., 0) on: the point
+    # bodies and the current's table; nodes 0..n-2 as they were; n-1 and n: _node_masses and
+    # _put_node_fields' arithmetic
+    for f in range(N_NODE_FIELDS):
+        out[o2 + f * n2:o2 + f * n2 + k] = prm[o1 + f * n:o1 + f * n + k]
+    hma = new[G_HMA]
+    for j in (k, n):
+        nm = 0.5 * (m[j] * L0[j])
+        if j > 0:
+            nm += 0.5 * (m[j - 1] * L0[j - 1])
+        for nd, rb in bodies:
+            if int(nd) == j:
+                nm += rb[D.B_M]
+        h1 = hma[j - 1] if j > 0 else 0.0
+        h2 = hma[j]
+        a = nm + (h1 + h2)
+        out[o2 + N_M * n2 + j] = nm
+        out[o2 + N_IA * n2 + j] = 1.0 / a
+        out[o2 + N_E1 * n2 + j] = a - h1
+        out[o2 + N_E2 * n2 + j] = a - h2
     return out
 
 

@@ -443,6 +443,12 @@ class Line:
         return int(self.seg["section"][n - 2]) != int(self.seg["section"][n - 1])
 
     def d_fix(self) -> float:
+        """m, the unstretched length of the segments below the top (D_fix)."""
+        return self._d_fix
+
+    @cached_property
+    def _d_fix(self) -> float:
+        # (only the top segment's L0 is updated in place: WinchRun.sync)
         return float(np.sum(self.L0[:-1]))
 
     def s_special(self) -> float:
@@ -657,7 +663,10 @@ class WinchRun:
         """+1 if the top segment at the deployed length d (m) is past its upper bound (a node
         goes in), -1 if below its lower one and node N-1 may go (a node goes out), else 0.
         packed: the line is the one wch was packed for (its D_fix, not a sum again)."""
-        top = d - self.wch[W_DFIX] if packed else self.line.top_of(d)
+        return self._change_at(d - self.wch[W_DFIX] if packed else self.line.top_of(d))
+
+    def _change_at(self, top: float) -> int:
+        """_change for the top segment's unstretched length top (m)."""
         if top > self.line.hi:
             return 1
         if top < self.line.lo and not self.line.special_top():
@@ -685,7 +694,7 @@ class WinchRun:
         while True:
             top = self.line.top_of(d)
             n_old = self.line.n + 1
-            change = self._change(d)
+            change = self._change_at(top)
             if change > 0:
                 self.line, r, v = self.line.split(top, r, v, rate)
                 target = np.concatenate([target, target[-1:]])
@@ -732,16 +741,21 @@ class WinchRun:
         stepper's error control resolves with short steps."""
         n = self.line.n
         m = P.node_slice(self.prm, P.N_M)
-        above = d - np.concatenate([[0.0], np.cumsum(self.line.L0)])  # m, node to vehicle
-        dp = np.zeros(3)
-        for i in new:
-            c = r[n] - r[i - 1]
-            off = r[i] - r[i - 1]
-            perp = off - ((off @ c) / (c @ c)) * c
-            dv = (rate / above[i]) * perp
-            v[i] += dv
-            dp += m[i] * dv
-        v[:n] -= dp / float(np.sum(m))
+        L0 = self.line.L0
+        dp = [0.0, 0.0, 0.0]
+        for i in new:  # (3-vectors as floats: numpy's per-call cost was most of this)
+            a = r[i - 1].tolist()
+            c = [x - y for x, y in zip(r[n].tolist(), a)]
+            off = [x - y for x, y in zip(r[i].tolist(), a)]
+            f = (off[0] * c[0] + off[1] * c[1] + off[2] * c[2]) / (c[0] * c[0] + c[1] * c[1]
+                                                                     + c[2] * c[2])
+            g = rate / (d - float(np.sum(L0[:i])))  # 1/s; d - sum: m, node to vehicle
+            mi = float(m[i])
+            for k in range(3):
+                dv = g * (off[k] - f * c[k])
+                v[i, k] += dv
+                dp[k] += mi * dv
+        v[:n] -= np.array(dp) / float(np.sum(m))
 
     def keep_accelerations(self, r: np.ndarray, v: np.ndarray, target: np.ndarray,
                            ws: np.ndarray | None = None, reuse: bool = False) -> bool:
