@@ -449,7 +449,7 @@ class Line:
     @cached_property
     def _d_fix(self) -> float:
         # (only the top segment's L0 is updated in place: WinchRun.sync)
-        return float(np.sum(self.L0[:-1]))
+        return float(self.L0[:-1].sum())
 
     def s_special(self) -> float:
         """Arc length (m) of the highest node that can never be removed."""
@@ -618,6 +618,7 @@ class WinchRun:
         after it now start); prm keeps its state."""
         self.pieces = schedule(path, self.length0, self.d_min)
         self.wch = self.line.winch(self.pieces)
+        self._top_at = None
 
     def repack(self, t: float, prm: np.ndarray | None = None) -> None:
         """prm (the line's pack(), or that packing given) and the winch array of the line as
@@ -633,6 +634,7 @@ class WinchRun:
         self.prm[P.I_LREF] = self.lref
         self.wch = self.line.winch(self.pieces)
         apply_at(self.prm, self.wch, t)
+        self._top_at = None  # (sync's (t, the top segment's L0 then), for resize)
 
     def restore(self, L0: np.ndarray, t: float) -> None:
         """The line of a checkpoint (its segments L0, m) at time t (s)."""
@@ -651,13 +653,19 @@ class WinchRun:
     def restore_snapshot(self, snap: tuple, t: float) -> None:
         """The line of a snapshot(), at time t (s) (sync: the top segment of t)."""
         self.line, self.prm, self.wch = snap
+        self._top_at = None
         self.sync(t)
 
     def sync(self, t: float) -> None:
         """prm and the line's top segment at time t (s), after a block (the winch array's
         D_fix is the line's: the segments below the top stay as they were packed)."""
         apply_at(self.prm, self.wch, t)
-        self.line.L0[-1] = _deployed1(self.wch, float(t)) - self.wch[W_DFIX]
+        n = self.line.n
+        # apply's top length D(t) - D_fix (the same number as deployed() gives again;
+        # P.seg(n, P.G_L0) + n - 1 inline)
+        top = float(self.prm[P.N_HDR + P.G_L0 * n + n - 1])
+        self.line.L0[-1] = top
+        self._top_at = (float(t), top)
 
     def _change(self, d: float, packed: bool = False) -> int:
         """+1 if the top segment at the deployed length d (m) is past its upper bound (a node
@@ -680,8 +688,11 @@ class WinchRun:
     def resize(self, t: float, r, v, ist, stepper):
         """Insert or remove nodes at the top until the top segment is within its bounds at
         time t (s): (changed, r, v, ist) with the stepper's carried state resized."""
+        at = self._top_at
+        if at is not None and at[0] == t and self._change_at(at[1]) == 0:
+            return False, r, v, ist  # (after sync at t, between blocks: mostly so)
         d, rate = _deployed_rate(self.wch, float(t))
-        if self._change(d, packed=True) == 0:  # (between blocks: mostly so)
+        if self._change(d, packed=True) == 0:
             return False, r, v, ist
         from .implicit import N_BWS
         from .kernel import rhs
@@ -749,13 +760,13 @@ class WinchRun:
             off = [x - y for x, y in zip(r[i].tolist(), a)]
             f = (off[0] * c[0] + off[1] * c[1] + off[2] * c[2]) / (c[0] * c[0] + c[1] * c[1]
                                                                      + c[2] * c[2])
-            g = rate / (d - float(np.sum(L0[:i])))  # 1/s; d - sum: m, node to vehicle
+            g = rate / (d - float(L0[:i].sum()))  # 1/s; d - sum: m, node to vehicle
             mi = float(m[i])
             for k in range(3):
                 dv = g * (off[k] - f * c[k])
                 v[i, k] += dv
                 dp[k] += mi * dv
-        v[:n] -= np.array(dp) / float(np.sum(m))
+        v[:n] -= np.array(dp) / float(m.sum())
 
     def keep_accelerations(self, r: np.ndarray, v: np.ndarray, target: np.ndarray,
                            ws: np.ndarray | None = None, reuse: bool = False) -> bool:
