@@ -921,7 +921,8 @@ class Simulation:
                 *buf.kernel(s1, cap), self.ist, None if wr is None else wr.wch)
             self.step += done
             if wr is not None:  # prm and the line at the state's time (at this block end)
-                wr.sync(self.t_origin + self.step * self.dt)
+                t_e = self.t_origin + self.step * self.dt
+                wr.sync(t_e)
                 buf.put(s1, ns, self.r.shape[0])
             s1 += ns
             ends.append(_BlockEnd(code, s1, self.step, self.r.copy(), self.v.copy(),
@@ -934,9 +935,9 @@ class Simulation:
             if nsteps <= 0:
                 return ends
             if wr is not None:  # nodes in or out, then a block that ends where the next go
-                _, self.r, self.v, self.ist = wr.resize(
-                    self.t_origin + self.step * self.dt, self.r, self.v, self.ist,
-                    self.stepper)
+                # (at t_e: the step count is this block end's)
+                _, self.r, self.v, self.ist = wr.resize(t_e, self.r, self.v, self.ist,
+                                                        self.stepper)
                 nsteps = wr.steps(self.t_origin, self.step, nsteps, self.dt)
 
     def _block_ends(self, ends, buf: _Buffers) -> tuple[int, str, SampleBlock | None]:

@@ -432,6 +432,14 @@ class Line:
         return self._special_top
 
     @cached_property
+    def bounds(self) -> tuple:
+        """(n, lo, hi, the lower bound a block is cut at (lo, or -inf if node N-1 may not go),
+        hi_cut), for the winch's checks between blocks (one attribute, not five properties a
+        block)."""
+        return (self.n, self.lo, self.hi, -math.inf if self.special_top() else self.lo,
+                self.hi_cut)
+
+    @cached_property
     def _special_top(self) -> bool:
         # a line's nodes, bodies and sections never change (a split or merge makes a new
         # Line; only L0 is updated in place), and WinchRun.steps asks at every block
@@ -660,7 +668,7 @@ class WinchRun:
         """prm and the line's top segment at time t (s), after a block (the winch array's
         D_fix is the line's: the segments below the top stay as they were packed)."""
         apply_at(self.prm, self.wch, t)
-        n = self.line.n
+        n = self.line.bounds[0]
         # apply's top length D(t) - D_fix (the same number as deployed() gives again;
         # P.seg(n, P.G_L0) + n - 1 inline)
         top = float(self.prm[P.N_HDR + P.G_L0 * n + n - 1])
@@ -675,9 +683,10 @@ class WinchRun:
 
     def _change_at(self, top: float) -> int:
         """_change for the top segment's unstretched length top (m)."""
-        if top > self.line.hi:
+        _, lo, hi, lo_cut, _ = self.line.bounds
+        if top > hi:
             return 1
-        if top < self.line.lo and not self.line.special_top():
+        if top < lo and lo_cut == lo:  # (lo_cut: -inf if node N-1 may not go)
             return -1
         return 0
 
@@ -789,8 +798,8 @@ class WinchRun:
         """nsteps cut where the top segment would leave [lo, hi_cut] (a node goes out there
         or in, between blocks; paying out, a node goes in at the next block end after the
         top passes hi, so a block is cut only if it pays out more than half a segment)."""
-        lo = -math.inf if self.line.special_top() else self.line.lo
-        return int(steps_in_range(self.wch, t_origin, step, nsteps, dt, lo, self.line.hi_cut))
+        b = self.line.bounds
+        return int(steps_in_range(self.wch, t_origin, step, nsteps, dt, b[3], b[4]))
 
     def pad(self, a: np.ndarray, fill) -> np.ndarray:
         """(k, n_act, ...) sample arrays to the stream's (k, n_stream, ...): the nodes on the
