@@ -21,9 +21,10 @@ machine: the ratios, measured back to back, are the figures.
     .venv/bin/python benchmarks/bench_payout.py --breakdown   # where the implicit CPU goes
     .venv/bin/python benchmarks/bench_payout.py --accuracy    # the implicit payout's error
 
---breakdown: for the implicit stepper's three cases (the best run of --repeat), the CPU
-seconds of the stepper's calls (the kernels: one call per block) by phase of the payout turn
-(the straight minute; the winch's ramp up, 60-65 s, and the 7 s after; the constant payout;
+--breakdown: for the implicit stepper's three cases and the 250 m twin stepped in the payout's
+blocks (3 s: lumped.window = 60 s, the straight leg's window at 150 m; its own are 4 s), in
+the best run of --repeat of each, the CPU seconds of the stepper's calls (the kernels: one
+call per block) by phase of the payout turn (the straight minute; the winch's ramp up, 60-65 s, and the 7 s after; the constant payout;
 the ramp down, 160-165 s, and the 3 s after; the settling after the winch stops, to 186 s;
 the rest) with their calls, steps, rejected steps and Newton failures, the CPU of the node
 changes (WinchRun.resize when it puts a node in or takes one out) and the rest of
@@ -47,6 +48,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 #: the cases: (label, deployed length for the twin (m) and its segments, or None: the payout)
 CASES = (("fixed 150 m", ("150m", 15)), ("fixed 250 m", ("250m", 25)), ("payout", None))
+#: --breakdown's cases: also the 250 m twin in the payout's blocks (its straight-leg window
+#: lumped.window = 60 s, the 150 m line's: blocks of 3 s, not 4 s)
+BREAKDOWN_CASES = CASES[:2] + (("250 m, 3 s blocks", ("250m", 25, 60.0)),) + CASES[2:]
 
 
 def _case(twin):
@@ -55,7 +59,9 @@ def _case(twin):
 
     raw = tomllib.loads((ROOT / "examples" / "payout-turn.toml").read_text())
     if twin is not None:
-        raw["cable"]["length"], raw["lumped"]["segments"] = twin
+        raw["cable"]["length"], raw["lumped"]["segments"] = twin[:2]
+        if len(twin) > 2:
+            raw["lumped"]["window"] = twin[2]
     sc = build_system(raw)
     legs, _ = path_from_section(raw["path"], sc.system.tow)
     legs = legs[:2]  # the straight leg and the turn: 300 s
@@ -118,7 +124,7 @@ def breakdown(repeat: int) -> None:
     try:
         print("implicit stepper, CPU ms (the best run of each case): the stepper's calls by "
               "phase [calls, steps, rejected, Newton failures], node changes, the rest")
-        for label, twin in CASES:
+        for label, twin in BREAKDOWN_CASES:
             run("implicit", twin)
             best = None
             for _ in range(max(1, repeat)):
@@ -129,7 +135,7 @@ def breakdown(repeat: int) -> None:
                     best = (out[0], list(log), list(changes))
             cpu, lg, ch = best
             kern = sum(x[1] for x in lg)
-            print(f"{label:12s} run {cpu * 1e3:6.2f} = stepper {kern * 1e3:6.2f} "
+            print(f"{label:17s} run {cpu * 1e3:6.2f} = stepper {kern * 1e3:6.2f} "
                   f"({len(lg)} calls) + node changes {sum(ch) * 1e3:5.2f} ({len(ch)}) + rest "
                   f"{(cpu - kern - sum(ch)) * 1e3:5.2f}")
             for name, t0, t1 in PHASES:
