@@ -24,12 +24,13 @@ machine: the ratios, measured back to back, are the figures.
 --breakdown: for the implicit stepper's three cases and the 250 m twin stepped in the payout's
 blocks (3 s: lumped.window = 60 s, the straight leg's window at 150 m; its own are 4 s), in
 the best run of --repeat of each, the CPU seconds of the stepper's calls (the kernels: one
-call per block) by phase of the payout turn (the straight minute; the winch's ramp up, 60-65 s, and the 7 s after; the constant payout;
-the ramp down, 160-165 s, and the 3 s after; the settling after the winch stops, to 186 s;
-the rest) with their calls, steps, rejected steps and Newton failures, the CPU of the node
-changes (WinchRun.resize when it puts a node in or takes one out) and the rest of
-Simulation.run (the Python around the blocks: their samples, history and decisions, the
-winch's bookkeeping); the parts add up to the run's CPU.
+call per block) by phase of the payout turn (the straight minute; the winch's ramp up,
+60-65 s, and the 7 s after; the constant payout; the ramp down, 160-165 s, and the 3 s
+after; the settling after the winch stops, to 186 s; the rest) with their calls, steps,
+rejected steps and Newton failures, the CPU of the node changes (WinchRun.resize when it
+puts a node in or takes one out) and the rest of Simulation.run (the Python around the
+blocks: their samples, history and decisions, the winch's bookkeeping); the parts add up to
+the run's CPU.
 
 --accuracy: the implicit payout run against the same run at step_tol = 1e-9: the distance of
 the body, at the end and the largest over the samples, as a fraction of the final length.
