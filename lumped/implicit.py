@@ -817,7 +817,9 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
     factorization), measured in RMS over the free nodes as |e_r| and h |e_v| against
     tol * length; accepted if <= 1, h <- h min(4, max(0.2, 0.9 err^-1/3)); a second
     rejection of the same step takes err^(-1/q), q (1 to 3) the order in h the two tries
-    show.  With a winch (lumped/winch.py) a step ends on its schedule's next kink.
+    show.  With a winch (lumped/winch.py) a step ends on its schedule's next kink, and a step
+    from a kink starts at most at ist's S_HKINK, the size the last kink's first accepted step
+    showed.
     Newton matrix: the analytic axial blocks are re-assembled at every stage's predictor and
     again when Newton slows (_stage); the soft blocks (colored differences) are kept from
     step to step and refreshed when Newton is slow or fails (then the step is retried; a
