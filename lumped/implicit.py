@@ -170,65 +170,32 @@ def arc_update(r0, dx, lam, r):
         r[j, 2] = r[j + 1, 2] - f * cz
 
 
-# ----------------------------------------------------------------------------- Jacobians
-@njit
-def fd_jacobians(r, v, prm, acc0, lo_r, di_r, up_r, lo_v, di_v, up_v, with_v, profile,
-                 arc):
-    """Colored forward-difference Jacobians of the rhs accelerations of the free nodes
-    0..N-1: A_r = d acc / d r (1/s^2) and, if with_v, A_v = d acc / d v (1/s), as blocks
-    (n, 3, 3).  acc0: rhs(r, v) already evaluated.  r, v are restored on exit.
-    Cost: 9 (or 18) rhs evaluations, O(N).  profile, arc: kernel.variant(prm)."""
-    n = r.shape[0] - 1
-    l0 = prm[P.I_LREF]
-    acc = np.empty_like(r)
-    ten = np.empty(n)
-    hs = np.empty(n)
-    xs = np.empty(n)
-    nmat = 2 if with_v else 1
-    for mat in range(nmat):
-        x = r if mat == 0 else v
-        for color in range(3):
-            for k in range(3):
-                for i in range(color, n, 3):
-                    if mat == 0:
-                        h = 1e-7 * (abs(x[i, k]) + l0)
-                    else:
-                        h = 1e-7 * (abs(x[i, k]) + 1.0)
-                    xs[i] = x[i, k]
-                    tmp = x[i, k] + h
-                    hs[i] = tmp - x[i, k]
-                    x[i, k] = tmp
-                rhs_of(r, v, prm, acc, ten, profile, arc)
-                for i in range(color, n, 3):
-                    x[i, k] = xs[i]
-                    ih = 1.0 / hs[i]
-                    for a in range(3):
-                        if mat == 0:
-                            di_r[i, a, k] = (acc[i, a] - acc0[i, a]) * ih
-                            if i > 0:
-                                up_r[i - 1, a, k] = (acc[i - 1, a] - acc0[i - 1, a]) * ih
-                            if i < n - 1:
-                                lo_r[i + 1, a, k] = (acc[i + 1, a] - acc0[i + 1, a]) * ih
-                        else:
-                            di_v[i, a, k] = (acc[i, a] - acc0[i, a]) * ih
-                            if i > 0:
-                                up_v[i - 1, a, k] = (acc[i - 1, a] - acc0[i - 1, a]) * ih
-                            if i < n - 1:
-                                lo_v[i + 1, a, k] = (acc[i + 1, a] - acc0[i + 1, a]) * ih
+# ----------------------------------------------------------------------------- balance
+#: balance's workspace: (N_BWS, N, 3, 3) blocks (its docstring)
+N_BWS = 12
 
 
 @njit
 def balance(r, v, prm, target, tol, maxit, ws, reuse, profile, arc):
     """Move the free nodes 0..N-1 (r, (N+1, 3) m, in place; v stays) until rhs(r, v) equals
-    target (N, 3; m/s^2): Newton with the colored-difference Jacobian d acc / d r
-    (fd_jacobians) and block Thomas, until its last correction is below tol (m) in every
-    component, in at most maxit iterations.  ws (5, N, 3, 3): the factored Jacobian (lower,
-    diagonal, upper blocks, block_factor's sinv and cp), left there; reuse: its first
-    iteration takes the one ws holds (a balance again from near the last one).  Returns True
-    then; else False with r as it was (a singular pivot block, a non-finite correction, or
-    maxit).  What lumped/winch.py WinchRun.keep_accelerations does after nodes go in or
-    out, in one compiled call.  profile, arc: kernel.variant(prm)."""
+    target (N, 3; m/s^2): Newton on d acc / d r = M^-1 (soft force blocks + the analytic
+    tension blocks), the soft blocks (drag, weight, the added mass's change: colored
+    differences, soft_jacobians) at the first iterate and the tension blocks and M at every
+    iterate (assemble_ws: the stepper's Newton matrix, without A_v), block Thomas, until the
+    last correction is below tol (m) in every component, in at most maxit iterations.  Why
+    not plain colored differences of the full rhs at every iterate: their error ~1e-7 of
+    EA / L0 (soft_jacobians) slowed Newton to 4-5 iterations of 9 rhs each, ~0.1 ms per
+    balance on examples/payout-turn.toml; the stiff part, the one that moves between iterates,
+    is exact here and the soft part changes little over the few cm the nodes move.  ws
+    (N_BWS, N, 3, 3): the Jacobian's lower, diagonal and upper blocks (0-2), block_factor's
+    sinv and cp (3, 4), the soft blocks (5-7), assemble_ws's workspace (8-11); reuse: the soft
+    blocks ws holds are taken (a balance again from near the last one).  Returns True then;
+    else False with r as it was (a singular pivot block, a non-finite correction, or maxit).
+    What lumped/winch.py WinchRun.keep_accelerations does after nodes go in or out, in one
+    compiled call.  profile, arc: kernel.variant(prm)."""
     n = r.shape[0] - 1
+    if ws.shape[0] < N_BWS or ws.shape[1] < n:
+        raise ValueError("balance: ws must be (N_BWS, N, 3, 3)")
     acc = np.empty_like(r)
     ten = np.empty(n)
     lo = ws[0]
@@ -236,15 +203,23 @@ def balance(r, v, prm, target, tol, maxit, ws, reuse, profile, arc):
     up = ws[2]
     sinv = ws[3]
     cp = ws[4]
+    s_lo = ws[5]
+    s_di = ws[6]
+    s_up = ws[7]
+    aws = ws[8:12]
     res = np.empty((n, 3))
     dx = np.empty((n, 3))
     r0 = r.copy()
     for it in range(maxit):
         rhs_of(r, v, prm, acc, ten, profile, arc)
-        if not (reuse and it == 0):
-            fd_jacobians(r, v, prm, acc, lo, di, up, lo, di, up, False, profile, arc)
-            if not block_factor(lo, di, up, sinv, cp):
-                break
+        if it == 0 and not reuse:
+            # (A_v not wanted: its blocks' arguments are the soft A_r's, untouched)
+            soft_jacobians(r, v, prm, soft_params(prm), acc, s_lo, s_di, s_up, s_lo, s_di,
+                           s_up, False, False, 0.0, profile, arc)
+        assemble_ws(r, v, prm, s_lo, s_di, s_up, s_lo, s_di, s_up, lo, di, up, lo, di, up,
+                    False, False, 0.0, aws)
+        if not block_factor(lo, di, up, sinv, cp):
+            break
         for i in range(n):
             for c in range(3):
                 res[i, c] = target[i, c] - acc[i, c]
@@ -616,9 +591,10 @@ MAXIT = 12
 TEN_TOL = 1e-5  # Newton stops when its last axial correction is below this of max tension
 
 # internal state vector `ist` carried between blocks (float64)
+# (S_HKINK: the first step (s) from the winch schedule's next kink, run_block; inf: none yet)
 (S_H, S_TOL, S_LEN, S_STEPS, S_REJECT, S_NFAIL, S_NJAC, S_NRHS, S_HMIN, S_HMAX,
- S_NREF, S_HCAP, S_HAVE_ACC) = range(13)
-N_IST = 13  # then, with new_state(n_nodes=...): the stage derivative acc (n_nodes, 3)
+ S_NREF, S_HCAP, S_HAVE_ACC, S_HKINK) = range(14)
+N_IST = 14  # then, with new_state(n_nodes=...): the stage derivative acc (n_nodes, 3)
 
 
 def new_state(length: float, tol: float = 1e-5, h0: float = 0.05, hmax: float = math.inf,
@@ -635,6 +611,7 @@ def new_state(length: float, tol: float = 1e-5, h0: float = 0.05, hmax: float = 
     ist[S_HMIN] = hmin
     ist[S_HMAX] = hmax
     ist[S_HCAP] = math.inf
+    ist[S_HKINK] = math.inf
     return ist
 
 
@@ -840,7 +817,9 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
     factorization), measured in RMS over the free nodes as |e_r| and h |e_v| against
     tol * length; accepted if <= 1, h <- h min(4, max(0.2, 0.9 err^-1/3)); a second
     rejection of the same step takes err^(-1/q), q (1 to 3) the order in h the two tries
-    show.  With a winch (lumped/winch.py) a step ends on its schedule's next kink.
+    show.  With a winch (lumped/winch.py) a step ends on its schedule's next kink, and a step
+    from a kink starts at most at ist's S_HKINK, the size the last kink's first accepted step
+    showed.
     Newton matrix: the analytic axial blocks are re-assembled at every stage's predictor and
     again when Newton slows (_stage); the soft blocks (colored differences) are kept from
     step to step and refreshed when Newton is slow or fails (then the step is retried; a
@@ -930,11 +909,25 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
     t_rej = math.nan  # the last rejected step: its start (s), size (s) and error
     h_rej = 0.0
     e_rej = 0.0
+    # the step from a kink was led by the error control (rejected or failed there) or by
+    # S_HKINK: its accepted size sets S_HKINK (not a kink's first step limited otherwise: the
+    # run's first step h0 at its start, a block end)
+    kink_led = False
     while t < t_end - 1e-12 * max(1.0, abs(t_end)):
         if h > hmax:
             h = hmax
         if h > hcap:
             h = hcap
+        # the step starts on a kink of the winch's schedule (its rate or acceleration jumps
+        # at t): the line's response to the jump (an axial ringing) needs short steps that no
+        # step before the kink announced
+        on_kink = K.winch_kink(winch, t - 2.0 * KINK_GAP) <= t + KINK_GAP
+        if on_kink and h >= ist[S_HKINK]:
+            # at most what the last kink's first accepted step showed (S_HKINK, set below;
+            # the steps before a kink, long on a smooth schedule, are no guide: from one they
+            # failed Newton and were rejected 2-4 times before the error control took over)
+            h = ist[S_HKINK]
+            kink_led = True
         last = False
         hs = h
         if t + hs >= t_end - 1e-9 * hs:
@@ -944,10 +937,6 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
         # kink instead of stepping across it (the jump spoils the error estimate: rejections)
         kink = False
         tk = K.winch_kink(winch, t)
-        # the step starts on a kink of the winch's schedule (its rate or acceleration jumps
-        # at t): the line's response to the jump (an axial ringing) needs short steps that no
-        # step before the kink announced
-        on_kink = K.winch_kink(winch, t - 2.0 * KINK_GAP) <= t + KINK_GAP
         if tk < t + hs and not (last and tk > t_end - 1e-9 * hs):
             hs = tk - t
             kink = True
@@ -1006,6 +995,7 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
             slow = slow or its > 4
         if st != 0:
             ist[S_NFAIL] += 1
+            kink_led = kink_led or on_kink
             if not fresh and not on_kink:
                 have_jac = False  # retry the step with fresh soft blocks
                 continue
@@ -1043,6 +1033,7 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
         fac = min(4.0, max(0.2, fac))
         if err > 1.0:
             ist[S_REJECT] += 1
+            kink_led = kink_led or on_kink
             if t == t_rej and hs < h_rej and err < e_rej:
                 # rejected again: the error fell as h^q with q from the two tries, not as the
                 # h^3 the controller assumes (after a jump in the forcing's derivatives, the
@@ -1068,6 +1059,11 @@ def run_block(r, v, t_origin, step0, nsteps, dt, k_out, prm, pieces, table, y0,
             code = K.BLOWUP_STRETCH
             break
         # ---- accepted.  Tensions at the step end from the rhs at the new state
+        if on_kink and kink_led and not (last or kink):
+            # the next kink's first step: this one, scaled as the error falls from a kink
+            # (as h: the order the rejections there show), to 0.8 of the tolerance
+            ist[S_HKINK] = hs * min(2.0, max(0.2, 0.8 / err)) if err > 0.0 else 2.0 * hs
+        kink_led = False
         t_new = t + hs
         _vehicle_w(pieces, table, y0, t_new, r3, v3, vst, prm, winch)
         rhs_of(r3, v3, prm, accs, ten1, profile, arc)

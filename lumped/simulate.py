@@ -124,13 +124,15 @@ class _Buffers:
         if self.nodes is None or ns == 0:
             return
         nodes = self.nodes[:ns]
-        for n in np.unique(nodes):
-            n = int(n)
-            rows = np.flatnonzero(nodes == n)
-            self.r[rows, n:] = self.r[rows, n - 1:n]
-            self.v[rows, n:] = self.v[rows, n - 1:n]
-            self.ten[rows, n - 1:] = 0.0
-            self.top[rows] = top_tension_at_vehicle(self.ten[rows, :n - 1])
+        # runs of rows of one node count (a block's rows are consecutive): slices, not the
+        # rows of each count gathered and scattered (~0.2 ms a batch of a payout turn)
+        cuts = [0, *(np.flatnonzero(nodes[1:] != nodes[:-1]) + 1).tolist(), ns]
+        for a, b in zip(cuts[:-1], cuts[1:]):
+            n = int(nodes[a])
+            self.r[a:b, n:] = self.r[a:b, n - 1:n]
+            self.v[a:b, n:] = self.v[a:b, n - 1:n]
+            self.ten[a:b, n - 1:] = 0.0
+            self.top[a:b] = top_tension_at_vehicle(self.ten[a:b, :n - 1])
 
 
 def _version() -> str:
@@ -919,7 +921,8 @@ class Simulation:
                 *buf.kernel(s1, cap), self.ist, None if wr is None else wr.wch)
             self.step += done
             if wr is not None:  # prm and the line at the state's time (at this block end)
-                wr.sync(self.t_origin + self.step * self.dt)
+                t_e = self.t_origin + self.step * self.dt
+                wr.sync(t_e)
                 buf.put(s1, ns, self.r.shape[0])
             s1 += ns
             ends.append(_BlockEnd(code, s1, self.step, self.r.copy(), self.v.copy(),
@@ -932,9 +935,9 @@ class Simulation:
             if nsteps <= 0:
                 return ends
             if wr is not None:  # nodes in or out, then a block that ends where the next go
-                _, self.r, self.v, self.ist = wr.resize(
-                    self.t_origin + self.step * self.dt, self.r, self.v, self.ist,
-                    self.stepper)
+                # (at t_e: the step count is this block end's)
+                _, self.r, self.v, self.ist = wr.resize(t_e, self.r, self.v, self.ist,
+                                                        self.stepper)
                 nsteps = wr.steps(self.t_origin, self.step, nsteps, self.dt)
 
     def _block_ends(self, ends, buf: _Buffers) -> tuple[int, str, SampleBlock | None]:

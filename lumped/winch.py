@@ -53,7 +53,8 @@ drum's cable velocity before and after) is unchanged.
 Then (:meth:`WinchRun.keep_accelerations`) the free nodes are moved, their velocities kept,
 until each has the acceleration it had before the change (a new node: its lower
 neighbour's), under the forces of the line as it now is: Newton on the right-hand side with
-its colored-difference Jacobian, to BALANCE_TOL of L_nom.  On the chord a new node is off the
+its Jacobian (the tension's analytic, the rest by colored differences), to BALANCE_TOL of
+L_nom.  On the chord a new node is off the
 balance of the loads it now carries (its halves of the two segments' weight and drag, which
 the old top segment lumped on its ends; the strain is measured on the chord, so the refined
 line's balance also sits a little further up the whole line): it rang at its segments'
@@ -431,6 +432,14 @@ class Line:
         return self._special_top
 
     @cached_property
+    def bounds(self) -> tuple:
+        """(n, lo, hi, the lower bound a block is cut at (lo, or -inf if node N-1 may not go),
+        hi_cut), for the winch's checks between blocks (one attribute, not five properties a
+        block)."""
+        return (self.n, self.lo, self.hi, -math.inf if self.special_top() else self.lo,
+                self.hi_cut)
+
+    @cached_property
     def _special_top(self) -> bool:
         # a line's nodes, bodies and sections never change (a split or merge makes a new
         # Line; only L0 is updated in place), and WinchRun.steps asks at every block
@@ -442,7 +451,13 @@ class Line:
         return int(self.seg["section"][n - 2]) != int(self.seg["section"][n - 1])
 
     def d_fix(self) -> float:
-        return float(np.sum(self.L0[:-1]))
+        """m, the unstretched length of the segments below the top (D_fix)."""
+        return self._d_fix
+
+    @cached_property
+    def _d_fix(self) -> float:
+        # (only the top segment's L0 is updated in place: WinchRun.sync)
+        return float(self.L0[:-1].sum())
 
     def s_special(self) -> float:
         """Arc length (m) of the highest node that can never be removed."""
@@ -611,6 +626,7 @@ class WinchRun:
         after it now start); prm keeps its state."""
         self.pieces = schedule(path, self.length0, self.d_min)
         self.wch = self.line.winch(self.pieces)
+        self._top_at = None
 
     def repack(self, t: float, prm: np.ndarray | None = None) -> None:
         """prm (the line's pack(), or that packing given) and the winch array of the line as
@@ -626,6 +642,7 @@ class WinchRun:
         self.prm[P.I_LREF] = self.lref
         self.wch = self.line.winch(self.pieces)
         apply_at(self.prm, self.wch, t)
+        self._top_at = None  # (sync's (t, the top segment's L0 then), for resize)
 
     def restore(self, L0: np.ndarray, t: float) -> None:
         """The line of a checkpoint (its segments L0, m) at time t (s)."""
@@ -644,22 +661,32 @@ class WinchRun:
     def restore_snapshot(self, snap: tuple, t: float) -> None:
         """The line of a snapshot(), at time t (s) (sync: the top segment of t)."""
         self.line, self.prm, self.wch = snap
+        self._top_at = None
         self.sync(t)
 
     def sync(self, t: float) -> None:
         """prm and the line's top segment at time t (s), after a block (the winch array's
         D_fix is the line's: the segments below the top stay as they were packed)."""
         apply_at(self.prm, self.wch, t)
-        self.line.L0[-1] = _deployed1(self.wch, float(t)) - self.wch[W_DFIX]
+        n = self.line.bounds[0]
+        # apply's top length D(t) - D_fix (the same number as deployed() gives again;
+        # P.seg(n, P.G_L0) + n - 1 inline)
+        top = float(self.prm[P.N_HDR + P.G_L0 * n + n - 1])
+        self.line.L0[-1] = top
+        self._top_at = (float(t), top)
 
     def _change(self, d: float, packed: bool = False) -> int:
         """+1 if the top segment at the deployed length d (m) is past its upper bound (a node
         goes in), -1 if below its lower one and node N-1 may go (a node goes out), else 0.
         packed: the line is the one wch was packed for (its D_fix, not a sum again)."""
-        top = d - self.wch[W_DFIX] if packed else self.line.top_of(d)
-        if top > self.line.hi:
+        return self._change_at(d - self.wch[W_DFIX] if packed else self.line.top_of(d))
+
+    def _change_at(self, top: float) -> int:
+        """_change for the top segment's unstretched length top (m)."""
+        _, lo, hi, lo_cut, _ = self.line.bounds
+        if top > hi:
             return 1
-        if top < self.line.lo and not self.line.special_top():
+        if top < lo and lo_cut == lo:  # (lo_cut: -inf if node N-1 may not go)
             return -1
         return 0
 
@@ -670,9 +697,13 @@ class WinchRun:
     def resize(self, t: float, r, v, ist, stepper):
         """Insert or remove nodes at the top until the top segment is within its bounds at
         time t (s): (changed, r, v, ist) with the stepper's carried state resized."""
+        at = self._top_at
+        if at is not None and at[0] == t and self._change_at(at[1]) == 0:
+            return False, r, v, ist  # (after sync at t, between blocks: mostly so)
         d, rate = _deployed_rate(self.wch, float(t))
-        if self._change(d, packed=True) == 0:  # (between blocks: mostly so)
+        if self._change(d, packed=True) == 0:
             return False, r, v, ist
+        from .implicit import N_BWS
         from .kernel import rhs
 
         acc = np.empty_like(r)
@@ -683,7 +714,7 @@ class WinchRun:
         while True:
             top = self.line.top_of(d)
             n_old = self.line.n + 1
-            change = self._change(d)
+            change = self._change_at(top)
             if change > 0:
                 self.line, r, v = self.line.split(top, r, v, rate)
                 target = np.concatenate([target, target[-1:]])
@@ -705,11 +736,11 @@ class WinchRun:
         r, v = np.ascontiguousarray(r), np.ascontiguousarray(v)
         self.repack(t, packed)
         target = np.ascontiguousarray(target)
-        ws = np.zeros((5, self.line.n, 3, 3))
+        ws = np.zeros((N_BWS, self.line.n, 3, 3))
         if self.keep_accelerations(r, v, target, ws) and rate > 0.0 and new:
             # the new nodes follow the payout (their velocities change, and with them the
-            # drag: the nodes move again to the accelerations they had, from the last
-            # balance's Jacobian)
+            # drag: the nodes move again to the accelerations they had, with the last
+            # balance's soft Jacobian blocks)
             self.follow_the_payout(new, d, rate, r, v)
             self.keep_accelerations(r, v, target, ws, reuse=True)
         return True, r, v, ist
@@ -730,30 +761,36 @@ class WinchRun:
         stepper's error control resolves with short steps."""
         n = self.line.n
         m = P.node_slice(self.prm, P.N_M)
-        above = d - np.concatenate([[0.0], np.cumsum(self.line.L0)])  # m, node to vehicle
-        dp = np.zeros(3)
-        for i in new:
-            c = r[n] - r[i - 1]
-            off = r[i] - r[i - 1]
-            perp = off - ((off @ c) / (c @ c)) * c
-            dv = (rate / above[i]) * perp
-            v[i] += dv
-            dp += m[i] * dv
-        v[:n] -= dp / float(np.sum(m))
+        L0 = self.line.L0
+        dp = [0.0, 0.0, 0.0]
+        for i in new:  # (3-vectors as floats: numpy's per-call cost was most of this)
+            a = r[i - 1].tolist()
+            c = [x - y for x, y in zip(r[n].tolist(), a)]
+            off = [x - y for x, y in zip(r[i].tolist(), a)]
+            f = (off[0] * c[0] + off[1] * c[1] + off[2] * c[2]) / (c[0] * c[0] + c[1] * c[1]
+                                                                     + c[2] * c[2])
+            g = rate / (d - float(L0[:i].sum()))  # 1/s; d - sum: m, node to vehicle
+            mi = float(m[i])
+            for k in range(3):
+                dv = g * (off[k] - f * c[k])
+                v[i, k] += dv
+                dp[k] += mi * dv
+        v[:n] -= np.array(dp) / float(m.sum())
 
     def keep_accelerations(self, r: np.ndarray, v: np.ndarray, target: np.ndarray,
                            ws: np.ndarray | None = None, reuse: bool = False) -> bool:
         """Move the free nodes (r, in place; the velocities v stay) so that each has the
         acceleration target (n, 3; m/s^2) under the line's prm as it now is: Newton on
-        rhs(r) = target with the colored-difference Jacobian d acc / d r (lumped/implicit.py
-        balance: fd_jacobians, block Thomas, in one compiled call), until the last correction
-        is below BALANCE_TOL of L_nom (module docstring).  Returns False, r as it was, if that
-        fails in BALANCE_ITER.  ws, reuse: lumped/implicit.py balance's (ws None: its own)."""
-        from .implicit import balance
+        rhs(r) = target with the Jacobian d acc / d r (lumped/implicit.py balance: the
+        analytic tension blocks at every iterate, the soft ones by colored differences, block
+        Thomas, in one compiled call), until the last correction is below BALANCE_TOL of
+        L_nom (module docstring).  Returns False, r as it was, if that fails in BALANCE_ITER.
+        ws, reuse: lumped/implicit.py balance's (ws None: its own)."""
+        from .implicit import N_BWS, balance
         from .kernel import variant
 
         if ws is None:
-            ws = np.zeros((5, self.line.n, 3, 3))
+            ws = np.zeros((N_BWS, self.line.n, 3, 3))
         return bool(balance(r, v, self.prm, target, BALANCE_TOL * self.line.l_nom,
                             BALANCE_ITER, ws, reuse, *variant(self.prm)))
 
@@ -761,8 +798,8 @@ class WinchRun:
         """nsteps cut where the top segment would leave [lo, hi_cut] (a node goes out there
         or in, between blocks; paying out, a node goes in at the next block end after the
         top passes hi, so a block is cut only if it pays out more than half a segment)."""
-        lo = -math.inf if self.line.special_top() else self.line.lo
-        return int(steps_in_range(self.wch, t_origin, step, nsteps, dt, lo, self.line.hi_cut))
+        b = self.line.bounds
+        return int(steps_in_range(self.wch, t_origin, step, nsteps, dt, b[3], b[4]))
 
     def pad(self, a: np.ndarray, fill) -> np.ndarray:
         """(k, n_act, ...) sample arrays to the stream's (k, n_stream, ...): the nodes on the
