@@ -13,7 +13,8 @@ The target is judged against the final-length twin: the payout line grows into t
 so a run that costs no more than it pays nothing for the winch itself, while the ratio to
 the starting length also counts the cable paid out (a 150 -> 500 m payout could never meet
 a bound on it); both are printed.  For each stepper and case: the CPU seconds of
-Simulation.run (the best of --repeat, kernels compiled beforehand), the steps taken (the
+Simulation.run (the best of --repeat, the cases run in turn, kernels compiled beforehand),
+the steps taken (the
 implicit stepper's internal steps, with its rejected steps), the nodes at the end, and the
 payout run's CPU time over each twin's.  CPU time drifts by tens of percent on a shared
 machine: the ratios, measured back to back, are the figures.
@@ -189,10 +190,12 @@ def main() -> None:
         for _, twin in CASES:
             run(stepper, twin)  # compile (or load the cache)
         best = {}
-        for label, twin in CASES:
-            out = [run(stepper, twin) for _ in range(max(1, a.repeat))]
-            best[label] = min(out, key=lambda x: x[0])
-            assert best[label][4] == "finished", (stepper, label, best[label][4])
+        for _ in range(max(1, a.repeat)):  # the cases in turn: a burst of load hits them all
+            for label, twin in CASES:
+                out = run(stepper, twin)
+                assert out[4] == "finished", (stepper, label, out[4])
+                if label not in best or out[0] < best[label][0]:
+                    best[label] = out
         pay = best["payout"][0]
         for label, _ in CASES:
             cpu, steps, rej, nodes, _ = best[label]
