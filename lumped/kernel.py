@@ -358,19 +358,6 @@ def _rhs(r, v, prm, acc, tension, general, profile=None, arc=None):
     return eps_max
 
 
-def like(flag, p):
-    """None for flag None, else p: in compiled code a choice made at compile time (the
-    ``profile`` and ``arc`` arguments of rhs_of: flag None compiles the branch away)."""
-    return None if flag is None else p
-
-
-@overload(like)
-def _like_typed(flag, p):
-    if isinstance(flag, (types.NoneType, types.Omitted)):
-        return lambda flag, p: None
-    return lambda flag, p: p
-
-
 @njit(inline="always", python=True)  # a one-line wrapper: no dispatcher of its own
 def rhs_of(r, v, prm, acc, tension, profile, arc):
     """Accelerations of the free nodes 0..N-1 (m/s^2) into acc (n, 3); segment tensions (N)
@@ -381,13 +368,16 @@ def rhs_of(r, v, prm, acc, tension, profile, arc):
     compiled code, where a choice on prm's value would compile both specializations; their
     cost is in the Jacobians and the linear algebra, not here).  RK4 chooses the
     constant-coefficient specialization in Python (law_arg).  profile, arc: the choices
-    profile_arg(prm) and arc_arg(prm) made once in Python and passed down (None or any
-    array: only their types matter), so that a line with a uniform current and the chord
-    drag point compiles neither the profile's lookup nor the arc's stencil (like RK4's).  With
-    an array the current is prm's profile if it has one (a run-time test on I_NCUR;
-    uniform: the header's) and the drag point prm's I_ARC (a run-time test): with None the
+    profile_arg and arc_arg (``variant``) made once in Python and passed down, so that a line
+    with a uniform current and the chord drag point compiles neither the profile's lookup
+    nor the arc's stencil (as RK4 does).  None, or the line's packing the choice was made
+    on: the current profile (I_NCUR and its table) and the drag point (I_ARC, G_A0..G_A3)
+    are read from it, and prm may be its soft copy (lumped/implicit.py soft_params) or
+    carry the winch's top segment (lumped/winch.py apply): neither touches those fields.
+    With an array the current is its profile if it has one (a run-time test on I_NCUR;
+    uniform: the header's) and the drag point its I_ARC's (a run-time test): with None the
     same numbers, bit for bit."""
-    return _rhs(r, v, prm, acc, tension, prm, like(profile, prm), like(arc, prm))
+    return _rhs(r, v, prm, acc, tension, prm, profile, arc)
 
 
 def variant(prm) -> tuple:
