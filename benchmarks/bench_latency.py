@@ -6,7 +6,8 @@ anything.  Figures (new processes, wall time, min and median of several repeats)
 - ``towline steady`` (the default case, with its stability line), warm compile cache;
 - ``towline simulate`` of the default case with its logs (MCAP + Rerun), warm cache, with the
   default stepper and with ``--stepper implicit``;
-- the first run of each with an empty compile cache (NUMBA_CACHE_DIR a fresh temp folder),
+- the first run of each with an empty compile cache (NUMBA_CACHE_DIR a fresh temp folder;
+  the least of --cold-repeats runs, each run's wall time beside it),
   its CPU seconds (user + system of the command and of the process it compiles in beside
   it, towline/precompile.py: on a loaded machine the wall time says more about the load),
   and what it compiled, kernel by kernel (towline.jit's report on stderr).
@@ -202,7 +203,9 @@ def main() -> int:
             mn = min(t)
             ok = "ok" if mn <= COLD_TARGETS[name.rstrip("1")] else "MISSED"
             print(f"  cold   {label:<35s}{mn:6.2f}{'':9s}above floor {mn - fmin:5.2f}"
-                  f"{'':8s}target <= {COLD_TARGETS[name.rstrip('1')]:.0f} (whole run)  {ok}")
+                  f"{'':8s}target <= {COLD_TARGETS[name.rstrip('1')]:.0f} (whole run)  {ok}"
+                  + (f"  (each run: {', '.join(f'{x:.2f}' for x in t)})" if len(t) > 1
+                     else ""))
             k = cold_cpu[name].index(min(cold_cpu[name]))
             ch = cold_child[name][k]
             split = (f"; command {cold_cpu[name][k] - sum(ch):.2f} + second processes "
